@@ -1,0 +1,19 @@
+# How the simulation runs. Read by rust_env/src/config.rs (SimConfig); every key is optional and
+# unknown keys are errors. The physics step and joint model were chosen by measurement: see
+# docs/design.md and docs/performance.md.
+dt_s: 0.005            # physics step (s): 200 Hz, as legged_gym
+substeps: 4            # physics steps per control step: 50 Hz control
+joint_model: multibody # multibody | impulse
+solver_iterations: 4
+gravity_m_s2: 9.81
+terrain: flat
+start_xy_m: [0.0, 0.0]
+scan_forward_m: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1]
+scan_lateral_m: [0.0]
+max_linear_speed_m_s: 20.0
+max_angular_speed_rad_s: 100.0
+max_penetration_m: 0.05
+max_joint_separation_m: 0.02
+mass_scale: 1.0
+friction_scale: 1.0
+init_joint_noise_rad: 0.0
