@@ -8,6 +8,9 @@
 #   no-load speed and under 40 N·m peak on a 24 V supply. With gearing folded into the joint-side
 #   constants, K_emf = U / no-load speed = 24 / 3.3 = 7.27 V·s/rad, K_t = K_emf (SI units), and
 #   R_a = K_t·U / stall torque = 7.27·24 / 40 = 4.36 ohm. torque_limit_nm: 38 (just under peak).
+#   armature 0.05 kg·m²: the rotor inertia reflected through a reduction of the order of 1000:1
+#   (X8-class actuators are geared far higher; 0.05 is a conservative floor). Without it the
+#   explicit PD loop on 1 kg links is unstable at any affordable physics step.
 # - Track motors: an X8-9-class actuator (about 8.4 rad/s no load, about 20 N·m peak) driving a
 #   pulley of radius h_t/2: K_emf = 24/8.4 = 2.857, R_a = 2.857·24/20 = 3.43 ohm.
 # - h_t = 0.1 m: fits both the D-H link lengths and the companion CLAWAR 2016 study (steps up to
@@ -31,6 +34,7 @@ motor_models:
     r_a: 4.36
     supply_v: 24.0
     torque_limit_nm: 38.0
+    armature_kg_m2: 0.05
   x8_9_track:
     k_t: 2.857
     k_emf: 2.857

@@ -28,6 +28,9 @@ pub struct MotorModel {
     pub supply_v: f64,
     /// Continuous torque limit (N·m) applied after the torque-speed line.
     pub torque_limit_nm: f64,
+    /// Rotor inertia reflected through the gearbox (kg·m², joint side): MuJoCo's `armature`.
+    #[serde(default)]
+    pub armature_kg_m2: f64,
 }
 
 impl MotorModel {
@@ -54,7 +57,8 @@ impl MotorModel {
         positive(src, &format!("{path}.k_emf"), self.k_emf)?;
         positive(src, &format!("{path}.r_a"), self.r_a)?;
         positive(src, &format!("{path}.supply_v"), self.supply_v)?;
-        positive(src, &format!("{path}.torque_limit_nm"), self.torque_limit_nm)
+        positive(src, &format!("{path}.torque_limit_nm"), self.torque_limit_nm)?;
+        non_negative(src, &format!("{path}.armature_kg_m2"), self.armature_kg_m2)
     }
 }
 

@@ -212,6 +212,7 @@ pub struct Simulation {
     terrain: Terrain,
     links: Vec<(String, RigidBodyHandle)>,
     body: RigidBodyHandle,
+    multibody: Option<MultibodyJointHandle>,
     body_colliders: Vec<ColliderHandle>,
     track_colliders: [ColliderHandle; N_TRACKS],
     joints: Vec<JointInfo>,
@@ -291,6 +292,7 @@ impl Simulation {
             terrain: Terrain::flat(0.8),
             links: Vec::new(),
             body: RigidBodyHandle::invalid(),
+            multibody: None,
             body_colliders: Vec::new(),
             track_colliders: [dummy; 4],
             joints: Vec::new(),
@@ -336,6 +338,26 @@ impl Simulation {
     /// Names of the 16 joints in API order.
     pub fn joint_names(&self) -> Vec<String> {
         self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// Pin the body in place (for tests that hold the robot in the air): the body becomes a
+    /// fixed rigid body at its current pose, raised by `lift_m`.
+    pub fn pin_body(&mut self, lift_m: f64) {
+        let delta = Pose::from_translation(Vector::new(0.0, 0.0, lift_m as Real));
+        let handles: Vec<RigidBodyHandle> = self.links.iter().map(|(_, h)| *h).collect();
+        for h in handles {
+            let rb = &mut self.world.bodies[h];
+            let p = delta * *rb.position();
+            rb.set_position(p, true);
+        }
+        self.world.bodies[self.body].set_body_type(RigidBodyType::Fixed, true);
+        if let Some((mb, _)) = self
+            .multibody
+            .and_then(|h| self.world.multibody_joints.get_mut(h))
+        {
+            mb.forward_kinematics(&self.world.bodies, true);
+        }
+        self.world.detect_collisions(&self.hooks, &());
     }
 
     /// World poses of every URDF link, in URDF order (name, pose).
@@ -439,6 +461,31 @@ impl Simulation {
             i.ixy *= cfg.mass_scale;
             i.ixz *= cfg.mass_scale;
             i.iyz *= cfg.mass_scale;
+        }
+        if cfg.joint_model == JointModel::Impulse {
+            // Impulse joints have no armature: add each motor's reflected inertia to its child
+            // link's inertia about the joint axis instead (exact for the joint's own motion
+            // with a still parent; our URDF's inertial frames are unrotated).
+            for j in &mut urdf.joints {
+                let Some(k) = self.robot_cfg.joint_names().iter().position(|n| *n == j.name) else {
+                    continue;
+                };
+                let a = self
+                    .robot_cfg
+                    .motor(&self.robot_cfg.joints[&self.robot_cfg.joint_names()[k]].motor)
+                    .armature_kg_m2;
+                let ax = j.axis.xyz;
+                let child = j.child.link.clone();
+                if let Some(l) = urdf.links.iter_mut().find(|l| l.name == child) {
+                    let i = &mut l.inertial.inertia;
+                    i.ixx += a * ax[0] * ax[0];
+                    i.iyy += a * ax[1] * ax[1];
+                    i.izz += a * ax[2] * ax[2];
+                    i.ixy += a * ax[0] * ax[1];
+                    i.ixz += a * ax[0] * ax[2];
+                    i.iyz += a * ax[1] * ax[2];
+                }
+            }
         }
         let robot_groups = InteractionGroups::new(
             ROBOT_GROUP,
@@ -544,6 +591,11 @@ impl Simulation {
             })
             .collect();
 
+        // Reflected rotor inertia (armature) of each joint motor.
+        let armature: Vec<f64> = joint_names
+            .iter()
+            .map(|n| self.robot_cfg.motor(&self.robot_cfg.joints[n].motor).armature_kg_m2)
+            .collect();
         let handles = match cfg.joint_model {
             JointModel::Impulse => {
                 let h = robot.insert_using_impulse_joints(
@@ -565,6 +617,7 @@ impl Simulation {
             }
         };
         let (link_handles, mb_handle) = handles;
+        self.multibody = mb_handle;
         if let Some(mbh) = mb_handle {
             // The multibody holds joint coordinates: set them to the posture and re-run its
             // forward kinematics so links and coordinates agree.
@@ -583,6 +636,20 @@ impl Simulation {
                     }
                 }
                 mb.apply_displacements(&disp);
+                let arm: Vec<(usize, f64)> = mb
+                    .links()
+                    .filter(|l| !l.is_root())
+                    .filter_map(|l| {
+                        let rb = l.rigid_body_handle();
+                        joint_defs
+                            .iter()
+                            .position(|(_, c, _, _)| link_handles[*c].body == rb)
+                            .map(|k| (l.assembly_id(), armature[k]))
+                    })
+                    .collect();
+                for (dof, a) in arm {
+                    mb.armature_mut()[dof] = a as Real;
+                }
                 mb.forward_kinematics(&world.bodies, true);
                 mb.update_rigid_bodies(&mut world.bodies, false);
             }
