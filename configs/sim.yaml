@@ -3,8 +3,8 @@
 # docs/design.md and docs/performance.md.
 dt_s: 0.005            # physics step (s): 200 Hz, as legged_gym
 substeps: 4            # physics steps per control step: 50 Hz control
-joint_model: multibody # multibody | impulse
-solver_iterations: 4
+joint_model: impulse  # impulse (fast, ~3 mm joint play under load) | multibody (exact, ~7x slower)
+solver_iterations: 2
 gravity_m_s2: 9.81
 terrain: flat
 start_xy_m: [0.0, 0.0]

@@ -9,6 +9,13 @@ fn main() {
         sim.reset(0, Some(c)).unwrap();
     }
     let _ = SimConfig::default();
+    if let Ok(dt) = std::env::var("SIM_DT") {
+        let mut c = sim.sim_config().clone();
+        c.dt_s = dt.parse().unwrap();
+        c.substeps = (0.02 / c.dt_s).round() as usize;
+        if let Ok(it) = std::env::var("SIM_ITERS") { c.solver_iterations = it.parse().unwrap(); }
+        sim.reset(0, Some(c)).unwrap();
+    }
     let q0 = sim.state().q_target;
     let s = sim.state();
     println!("t0 body {:?} q {:?}", s.body_pos, &s.q[..4]);

@@ -183,8 +183,8 @@ impl Default for SimConfig {
         SimConfig {
             dt_s: 0.005,
             substeps: 4,
-            joint_model: JointModel::Multibody,
-            solver_iterations: 4,
+            joint_model: JointModel::Impulse,
+            solver_iterations: 2,
             gravity_m_s2: 9.81,
             terrain: TerrainKind::Flat,
             start_xy_m: [0.0, 0.0],
