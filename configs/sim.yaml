@@ -6,7 +6,7 @@ substeps: 4            # physics steps per control step: 50 Hz control
 joint_model: impulse  # impulse (fast, ~3 mm joint play under load) | multibody (exact, ~7x slower)
 solver_iterations: 2
 gravity_m_s2: 9.81
-terrain: flat
+terrain: {kind: flat}   # or {kind: stairs, rise_ht: 2, n_steps: 3, ...} or {kind: course, seed: 0, spec: {...}}
 start_xy_m: [0.0, 0.0]
 scan_forward_m: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1]
 scan_lateral_m: [0.0]

@@ -450,6 +450,19 @@ impl SimConfig {
                 format!("must be in [0, 0.5] rad, got {}", self.init_joint_noise_rad),
             ));
         }
+        let terrain_check = match &self.terrain {
+            TerrainKind::Flat => Ok(()),
+            TerrainKind::Stairs(spec) => spec.validate(),
+            TerrainKind::Course { spec, .. } => spec.validate(),
+        };
+        if let Err(e) = terrain_check {
+            return Err(match e {
+                Error::InvalidInput { name, message } => {
+                    Error::config(src, format!("terrain.{name}"), message)
+                }
+                other => other,
+            });
+        }
         if self.start_xy_m.iter().any(|v| !v.is_finite()) {
             return Err(Error::config(src, "start_xy_m", "must be finite"));
         }

@@ -149,7 +149,7 @@ impl Default for CourseSpec {
 
 /// Which terrain to build (see [`Terrain::build`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum TerrainKind {
     /// Bare floor with friction [`DEFAULT_FRICTION`].
     Flat,

@@ -1,0 +1,96 @@
+//! Rolling on the track belts: speed, holding still, turning.
+mod common;
+use common::*;
+use cricket_env::{JointModel, TerrainKind};
+
+fn rolling_speed(model: JointModel, v: f64) -> f64 {
+    let mut sim = sim_with(model, TerrainKind::Flat);
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [v; 4], 50); // accelerate and settle: 1 s
+    let x0 = sim.state().body_pos[0];
+    let t0 = sim.state().time_s;
+    run(&mut sim, &q0, [v; 4], 100); // measure over 2 s
+    let s = sim.state();
+    (s.body_pos[0] - x0) / (s.time_s - t0)
+}
+
+#[test]
+fn flat_ground_speed_follows_belt_speed() {
+    for model in [JointModel::Impulse, JointModel::Multibody] {
+        for v in [0.1, 0.3] {
+            let u = rolling_speed(model, v);
+            assert!(
+                (0.85 * v..=1.05 * v).contains(&u),
+                "{model:?}: belt {v} m/s gave body {u} m/s"
+            );
+        }
+    }
+    // Backwards too.
+    let u = rolling_speed(JointModel::Impulse, -0.2);
+    assert!((-0.21..=-0.17).contains(&u), "reverse gave {u}");
+}
+
+#[test]
+fn stopped_belts_do_not_creep() {
+    let mut sim = default_sim();
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [0.0; 4], 25); // settle on the ground
+    let p0 = sim.state().body_pos;
+    run(&mut sim, &q0, [0.0; 4], 150); // 3 s
+    let p1 = sim.state().body_pos;
+    let drift = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+    assert!(drift < 2e-3, "robot crept {drift} m in 3 s with stopped belts");
+}
+
+#[test]
+fn differential_belt_speeds_turn_the_robot() {
+    let yaw = |q: [f64; 4]| {
+        let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+        (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+    };
+    // Left tracks (fl, rl) slower than right tracks (fr, rr): the robot turns left (+yaw).
+    let mut sim = default_sim();
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [0.05, 0.25, 0.05, 0.25], 150);
+    let left_turn = yaw(sim.state().body_quat);
+    assert!(left_turn > 0.2, "expected a left turn, yaw {left_turn} rad");
+    // Mirror: turns right.
+    let mut sim = default_sim();
+    run(&mut sim, &q0, [0.25, 0.05, 0.25, 0.05], 150);
+    let right_turn = yaw(sim.state().body_quat);
+    assert!(right_turn < -0.2, "expected a right turn, yaw {right_turn} rad");
+    // Spinning on the spot: opposite speeds, almost no translation.
+    let mut sim = default_sim();
+    run(&mut sim, &q0, [-0.15, 0.15, -0.15, 0.15], 100);
+    let s = sim.state();
+    assert!(yaw(s.body_quat).abs() > 0.2);
+    assert!(s.body_pos[0].hypot(s.body_pos[1]) < 0.1, "spin drifted {:?}", s.body_pos);
+}
+
+#[test]
+fn track_motor_power_follows_contact_forces() {
+    // Rolling at constant speed, the rear tracks push and the meter charges track energy
+    // consistent with load × belt speed; a stopped belt charges heat only.
+    let mut sim = default_sim();
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [0.2; 4], 50);
+    let s = sim.state().clone();
+    for i in 0..4 {
+        // τ = r·(load + resistance) within the speed loop's small correction.
+        let r = 0.05;
+        let resist = 0.03 * s.track_normal_n[i] + 2.0 * s.track_speed[i];
+        let expected = r * (s.track_load_n[i] + resist);
+        assert!(
+            (s.track_tau[i] - expected).abs() < 0.3,
+            "track {i}: τ {} vs r·(load+resist) {}",
+            s.track_tau[i],
+            expected
+        );
+        assert!((s.track_omega[i] - s.track_speed[i] / r).abs() < 1e-9);
+    }
+    assert!(s.energy.track_mech_j.iter().sum::<f64>() > 0.0);
+    let mut sim = default_sim();
+    run(&mut sim, &q0, [0.0; 4], 50);
+    let e = &sim.state().energy;
+    assert!(e.track_mech_j.iter().sum::<f64>() < 1e-3, "{:?}", e.track_mech_j);
+}
