@@ -63,6 +63,7 @@ fn bench_scenario(
                 let q = targets(&q0, sim.state().time_s);
                 let done = {
                     let s = sim.step(black_box(&q), black_box(&belts)).expect("step");
+                    if steps < 400 && steps % 50 == 0 { eprintln!("DEBUG {} t={} pos={:?} sep={}", steps, s.time_s, s.body_pos, s.max_joint_separation_m); }
                     s.termination.is_some()
                 };
                 steps += 1;

@@ -1,0 +1,49 @@
+# cricket-gym: the commands the README names.
+#   make demo   - the main job on the built-in defaults
+#   make test   - every test (Rust and Python); installs what it needs first
+#   make bench  - speed and memory figures (docs/performance.md)
+#   make lint   - cargo fmt, clippy -D warnings, ruff
+
+PYTHON ?= python3.11
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+CARGO  ?= cargo
+
+.PHONY: demo test test-rust test-python bench lint setup clean
+
+# A virtual environment with the build and test dependencies (maturin, numpy, pytest, ruff).
+$(VENV)/.deps: pyproject.toml
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet "maturin>=1.7,<2" "numpy>=1.24" "pytest>=7" "ruff>=0.6"
+	touch $@
+
+# (Re)build the extension in place: cheap when nothing changed.
+setup: $(VENV)/.deps
+	$(PY) -m pip install --quiet --no-build-isolation --no-deps -e .
+
+demo:
+	$(CARGO) run --release --example demo
+
+test: test-rust test-python
+
+test-rust:
+	$(CARGO) test --workspace
+
+test-python: setup
+	$(PY) -m pytest -q
+
+bench:
+	$(CARGO) run --release --example bench_report
+	$(CARGO) bench -p cricket_env --bench sim
+
+lint: $(VENV)/.deps
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	$(CARGO) clippy -p cricket_env --features python -- -D warnings
+	$(VENV)/bin/ruff check cricket_gym tests tools
+	$(VENV)/bin/ruff format --check cricket_gym tests tools
+
+clean:
+	rm -rf $(VENV) target

@@ -1,0 +1,82 @@
+"""cricket-gym: a leg-tracked quadruped robot (the Cricket) on stairs, simulated with rapier3d.
+
+The simulation core is the Rust extension :mod:`cricket_gym._core`. This package adds the
+location of the configuration files: :data:`CONFIG_DIR` is ``$CRICKET_GYM_CONFIG_DIR`` when
+set, else the repository's ``configs/`` folder next to this package (``../configs`` from
+``cricket_gym/``), which is where it is after an editable install (``pip install -e .``).
+Wheels do not contain the configs: set ``CRICKET_GYM_CONFIG_DIR`` or pass ``config_dir``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from . import _core
+from ._core import (
+    N_JOINTS,
+    N_TRACKS,
+    ConfigError,
+    CricketGymError,
+    InvalidInputError,
+    PhysicsError,
+    UnreachableError,
+    UrdfError,
+)
+
+__all__ = [
+    "CONFIG_DIR",
+    "N_JOINTS",
+    "N_TRACKS",
+    "ConfigError",
+    "CricketGymError",
+    "InvalidInputError",
+    "PhysicsError",
+    "Simulation",
+    "UnreachableError",
+    "UrdfError",
+    "__version__",
+    "default_config_dir",
+]
+
+__version__: str = _core.__version__
+
+
+def default_config_dir() -> Path:
+    """The configs directory: ``$CRICKET_GYM_CONFIG_DIR`` or the repository's ``configs/``."""
+    env = os.environ.get("CRICKET_GYM_CONFIG_DIR")
+    if env:
+        return Path(env).expanduser().resolve()
+    return Path(__file__).resolve().parent.parent / "configs"
+
+
+CONFIG_DIR: Path = default_config_dir()
+"""Where :class:`Simulation` finds ``robot/cricket.yaml`` and ``sim.yaml`` by default."""
+
+
+class Simulation(_core.Simulation):
+    """The simulated Cricket robot; :class:`cricket_gym._core.Simulation` with default configs.
+
+    ``config_dir`` defaults to :data:`CONFIG_DIR`; ``robot_yaml`` replaces
+    ``config_dir/robot/cricket.yaml``; ``sim_config`` (a mapping or YAML/JSON text) replaces
+    the values of ``config_dir/sim.yaml`` key by key. Raises :class:`FileNotFoundError` when the
+    default configs directory does not exist, :class:`ConfigError` for a bad config.
+    """
+
+    def __new__(
+        cls,
+        config_dir: str | os.PathLike[str] | None = None,
+        robot_yaml: str | os.PathLike[str] | None = None,
+        sim_config: Mapping[str, Any] | str | None = None,
+    ) -> Simulation:
+        if config_dir is None:
+            config_dir = CONFIG_DIR
+            if not (CONFIG_DIR / "sim.yaml").is_file():
+                raise FileNotFoundError(
+                    f"cricket-gym configs not found at {CONFIG_DIR} (expected sim.yaml and "
+                    "robot/cricket.yaml there); install from the repository with "
+                    "`pip install -e .`, set CRICKET_GYM_CONFIG_DIR, or pass config_dir"
+                )
+        return super().__new__(cls, config_dir, robot_yaml, sim_config)
