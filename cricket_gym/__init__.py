@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from . import _core
 from ._core import (
@@ -70,7 +70,7 @@ class Simulation(_core.Simulation):
         config_dir: str | os.PathLike[str] | None = None,
         robot_yaml: str | os.PathLike[str] | None = None,
         sim_config: Mapping[str, Any] | str | None = None,
-    ) -> Simulation:
+    ) -> Self:
         if config_dir is None:
             config_dir = CONFIG_DIR
             if not (CONFIG_DIR / "sim.yaml").is_file():

@@ -2,7 +2,7 @@
 
 import os
 from collections.abc import Mapping
-from typing import Any, Final, TypedDict
+from typing import Any, Final, Self, TypeAlias, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -11,9 +11,9 @@ __version__: Final[str]
 N_JOINTS: Final[int]
 N_TRACKS: Final[int]
 
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
-SimConfigArg = Mapping[str, Any] | str | None
+FloatArray: TypeAlias = npt.NDArray[np.float64]
+BoolArray: TypeAlias = npt.NDArray[np.bool_]
+SimConfigArg: TypeAlias = Mapping[str, Any] | str | None
 
 class CricketGymError(Exception):
     """Base class of every cricket-gym error; raised itself for internal errors."""
@@ -98,7 +98,7 @@ class Simulation:
         config_dir: str | os.PathLike[str] | None = None,
         robot_yaml: str | os.PathLike[str] | None = None,
         sim_config: SimConfigArg = None,
-    ) -> Simulation: ...
+    ) -> Self: ...
     def reset(self, seed: int = 0, sim_config: SimConfigArg = None) -> StateDict:
         """Start a new episode and return its first state."""
     def step(self, joint_targets: npt.ArrayLike, track_speeds: npt.ArrayLike) -> StateDict:
