@@ -57,7 +57,11 @@ impl MotorModel {
         positive(src, &format!("{path}.k_emf"), self.k_emf)?;
         positive(src, &format!("{path}.r_a"), self.r_a)?;
         positive(src, &format!("{path}.supply_v"), self.supply_v)?;
-        positive(src, &format!("{path}.torque_limit_nm"), self.torque_limit_nm)?;
+        positive(
+            src,
+            &format!("{path}.torque_limit_nm"),
+            self.torque_limit_nm,
+        )?;
         non_negative(src, &format!("{path}.armature_kg_m2"), self.armature_kg_m2)
     }
 }
@@ -257,8 +261,9 @@ impl RobotConfig {
         cfg.source_name = source_name.to_string();
         cfg.validate()?;
         for t in cfg.tracks.values_mut() {
-            let n = (t.pulley_axis[0].powi(2) + t.pulley_axis[1].powi(2) + t.pulley_axis[2].powi(2))
-                .sqrt();
+            let n =
+                (t.pulley_axis[0].powi(2) + t.pulley_axis[1].powi(2) + t.pulley_axis[2].powi(2))
+                    .sqrt();
             for c in &mut t.pulley_axis {
                 *c /= n;
             }
@@ -338,9 +343,17 @@ impl RobotConfig {
                 ));
             }
             positive(src, &format!("{p}.pulley_radius_m"), t.pulley_radius_m)?;
-            non_negative(src, &format!("{p}.rolling_resistance"), t.rolling_resistance)?;
+            non_negative(
+                src,
+                &format!("{p}.rolling_resistance"),
+                t.rolling_resistance,
+            )?;
             non_negative(src, &format!("{p}.viscous_n_s_per_m"), t.viscous_n_s_per_m)?;
-            positive(src, &format!("{p}.speed_kp_n_s_per_m"), t.speed_kp_n_s_per_m)?;
+            positive(
+                src,
+                &format!("{p}.speed_kp_n_s_per_m"),
+                t.speed_kp_n_s_per_m,
+            )?;
             positive(src, &format!("{p}.belt_mass_kg"), t.belt_mass_kg)?;
             let n2: f64 = t.pulley_axis.iter().map(|c| c * c).sum();
             if !(n2.is_finite() && n2 > 1e-12) {
@@ -351,11 +364,7 @@ impl RobotConfig {
                 ));
             }
             if !self.posture_sign.contains_key(leg) {
-                return Err(Error::config(
-                    src,
-                    format!("posture_sign.{leg}"),
-                    "missing",
-                ));
+                return Err(Error::config(src, format!("posture_sign.{leg}"), "missing"));
             }
         }
         if self.tracks.len() != 4 {
@@ -426,14 +435,21 @@ impl SimConfig {
             return Err(Error::config(
                 src,
                 "dt_s",
-                format!("must be at most 0.02 s for a stable PD loop, got {}", self.dt_s),
+                format!(
+                    "must be at most 0.02 s for a stable PD loop, got {}",
+                    self.dt_s
+                ),
             ));
         }
         if self.substeps == 0 || self.substeps > 1000 {
             return Err(Error::config(src, "substeps", "must be in 1..=1000"));
         }
         if self.solver_iterations == 0 || self.solver_iterations > 100 {
-            return Err(Error::config(src, "solver_iterations", "must be in 1..=100"));
+            return Err(Error::config(
+                src,
+                "solver_iterations",
+                "must be in 1..=100",
+            ));
         }
         non_negative(src, "gravity_m_s2", self.gravity_m_s2)?;
         positive(src, "max_linear_speed_m_s", self.max_linear_speed_m_s)?;
@@ -479,7 +495,11 @@ impl SimConfig {
             .chain(&self.scan_lateral_m)
             .any(|v| !v.is_finite())
         {
-            return Err(Error::config(src, "scan_forward_m", "offsets must be finite"));
+            return Err(Error::config(
+                src,
+                "scan_forward_m",
+                "offsets must be finite",
+            ));
         }
         Ok(())
     }

@@ -76,15 +76,23 @@ impl Termination {
 impl std::fmt::Display for Termination {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Termination::NonFinite { link } => write!(f, "physics blow-up: {link} became non-finite"),
+            Termination::NonFinite { link } => {
+                write!(f, "physics blow-up: {link} became non-finite")
+            }
             Termination::RunawayVelocity { link, speed } => {
                 write!(f, "physics blow-up: {link} runaway speed {speed:.3}")
             }
             Termination::DeepPenetration { depth_m } => {
                 write!(f, "physics blow-up: interpenetration {depth_m:.4} m")
             }
-            Termination::JointSeparation { joint, separation_m } => {
-                write!(f, "physics blow-up: joint {joint} separated {separation_m:.4} m")
+            Termination::JointSeparation {
+                joint,
+                separation_m,
+            } => {
+                write!(
+                    f,
+                    "physics blow-up: joint {joint} separated {separation_m:.4} m"
+                )
             }
         }
     }
@@ -262,7 +270,10 @@ impl Simulation {
             .iter()
             .map(|n| {
                 let m = robot_cfg.motor(&robot_cfg.joints[n].motor);
-                MotorElectrical { k_t: m.k_t, r_a: m.r_a }
+                MotorElectrical {
+                    k_t: m.k_t,
+                    r_a: m.r_a,
+                }
             })
             .collect();
         let track_motors = robot_cfg
@@ -270,7 +281,10 @@ impl Simulation {
             .iter()
             .map(|l| {
                 let m = robot_cfg.motor(&robot_cfg.tracks[l].motor);
-                MotorElectrical { k_t: m.k_t, r_a: m.r_a }
+                MotorElectrical {
+                    k_t: m.k_t,
+                    r_a: m.r_a,
+                }
             })
             .collect();
         let meter = EnergyMeter::new(joint_motors, track_motors, [0.0, 0.0])?;
@@ -417,11 +431,8 @@ impl Simulation {
         let fs = cfg.friction_scale;
 
         // Terrain: the floor and the boxes, fixed, in the terrain group.
-        let terrain_groups = InteractionGroups::new(
-            TERRAIN_GROUP,
-            ROBOT_GROUP,
-            InteractionTestMode::And,
-        );
+        let terrain_groups =
+            InteractionGroups::new(TERRAIN_GROUP, ROBOT_GROUP, InteractionTestMode::And);
         let floor = ColliderBuilder::cuboid(100.0, 100.0, 0.5)
             .translation(Vector::new(0.0, 0.0, -0.5))
             .friction((self.terrain.floor_friction * fs) as Real)
@@ -467,7 +478,12 @@ impl Simulation {
             // link's inertia about the joint axis instead (exact for the joint's own motion
             // with a still parent; our URDF's inertial frames are unrotated).
             for j in &mut urdf.joints {
-                let Some(k) = self.robot_cfg.joint_names().iter().position(|n| *n == j.name) else {
+                let Some(k) = self
+                    .robot_cfg
+                    .joint_names()
+                    .iter()
+                    .position(|n| *n == j.name)
+                else {
                     continue;
                 };
                 let a = self
@@ -487,11 +503,8 @@ impl Simulation {
                 }
             }
         }
-        let robot_groups = InteractionGroups::new(
-            ROBOT_GROUP,
-            TERRAIN_GROUP,
-            InteractionTestMode::And,
-        );
+        let robot_groups =
+            InteractionGroups::new(ROBOT_GROUP, TERRAIN_GROUP, InteractionTestMode::And);
         let options = UrdfLoaderOptions {
             squeeze_empty_fixed_links: false,
             collider_blueprint: ColliderBuilder::default()
@@ -532,7 +545,9 @@ impl Simulation {
                 if poses[j.link2].is_some() {
                     continue;
                 }
-                let Some(parent) = poses[j.link1] else { continue };
+                let Some(parent) = poses[j.link1] else {
+                    continue;
+                };
                 let name = &urdf.joints[j.urdf_joint_index].name;
                 let q = joint_names
                     .iter()
@@ -594,7 +609,11 @@ impl Simulation {
         // Reflected rotor inertia (armature) of each joint motor.
         let armature: Vec<f64> = joint_names
             .iter()
-            .map(|n| self.robot_cfg.motor(&self.robot_cfg.joints[n].motor).armature_kg_m2)
+            .map(|n| {
+                self.robot_cfg
+                    .motor(&self.robot_cfg.joints[n].motor)
+                    .armature_kg_m2
+            })
             .collect();
         let handles = match cfg.joint_model {
             JointModel::Impulse => {
@@ -622,7 +641,7 @@ impl Simulation {
             // The multibody holds joint coordinates: set them to the posture and re-run its
             // forward kinematics so links and coordinates agree.
             if let Some((mb, _)) = world.multibody_joints.get_mut(mbh) {
-                let mut disp = vec![0.0 as Real; mb.ndofs()];
+                let mut disp: Vec<Real> = vec![0.0; mb.ndofs()];
                 for link in mb.links() {
                     if link.is_root() {
                         continue;
@@ -848,7 +867,6 @@ impl Simulation {
                     left,
                     dt,
                     &mut f,
-                    |_, _| {},
                 );
             }
             self.track_forces[i] = f;
@@ -969,9 +987,8 @@ impl Simulation {
             }
             let (c1, c2) = (pair.collider1, pair.collider2);
             let parent = |c: ColliderHandle| self.world.colliders.get(c).and_then(|c| c.parent());
-            let is_robot = |c: ColliderHandle| {
-                parent(c).map(|p| robot_links.contains(&p)).unwrap_or(false)
-            };
+            let is_robot =
+                |c: ColliderHandle| parent(c).map(|p| robot_links.contains(&p)).unwrap_or(false);
             let (robot_c, first) = if is_robot(c1) && !is_robot(c2) {
                 (c1, true)
             } else if is_robot(c2) && !is_robot(c1) {
@@ -983,11 +1000,16 @@ impl Simulation {
                 s.track_contact[leg] = true;
                 let col = &self.world.colliders[robot_c];
                 let other = &self.world.colliders[if first { c2 } else { c1 }];
-                let c1_pose = if first { *col.position() } else { *other.position() };
+                let c1_pose = if first {
+                    *col.position()
+                } else {
+                    *other.position()
+                };
                 for m in &r.manifolds {
                     for p in &m.points {
                         if p.dist <= 0.002 {
-                            s.contact_points.push(v3(c1_pose.transform_point(p.local_p1)));
+                            s.contact_points
+                                .push(v3(c1_pose.transform_point(p.local_p1)));
                         }
                     }
                 }
@@ -1013,7 +1035,8 @@ impl Simulation {
             &self.sim_cfg.scan_lateral_m,
             &mut s.height_scan,
         );
-        s.height_above_terrain_m = s.body_pos[2] - self.terrain.height_at(s.body_pos[0], s.body_pos[1]);
+        s.height_above_terrain_m =
+            s.body_pos[2] - self.terrain.height_at(s.body_pos[0], s.body_pos[1]);
         s.max_penetration_m = max_pen;
         s.max_joint_separation_m = max_sep;
 
@@ -1081,7 +1104,10 @@ fn validate_urdf(urdf: &urdf_rs::Robot, cfg: &RobotConfig, path: &str) -> Result
             return Err(err(format!("missing track link `{}` of leg {leg}", t.link)));
         };
         if l.collision.is_empty() {
-            return Err(err(format!("track link `{}` has no collision shape", t.link)));
+            return Err(err(format!(
+                "track link `{}` has no collision shape",
+                t.link
+            )));
         }
     }
     Ok(())

@@ -51,7 +51,12 @@ impl TrackHooks {
 
 /// Direction in which the belt surface moves at a contact whose outward normal (from the track
 /// into the other body) is `n_out`, for positive belt speed; zero on the belt's flanks.
-pub fn belt_direction(track_pose: &Pose, axis_local: Vector, body_left: Vector, n_out: Vector) -> Vector {
+pub fn belt_direction(
+    track_pose: &Pose,
+    axis_local: Vector,
+    body_left: Vector,
+    n_out: Vector,
+) -> Vector {
     let mut axis = track_pose.rotation * axis_local;
     // Mirrored legs have opposite pulley axes: orient every axis to the body's left so a
     // positive speed drives every track forward.
@@ -113,7 +118,11 @@ pub struct TrackContactForces {
 ///
 /// rapier solves friction along a tangent basis built from −normal by `orthonormal_vector`
 /// (`compute_tangent_contact_directions`); impulses are those applied to collider 1's body.
-pub fn point_impulses_on_first(normal: Vector, impulse: Real, tangent_impulse: [Real; 2]) -> (Vector, Vector) {
+pub fn point_impulses_on_first(
+    normal: Vector,
+    impulse: Real,
+    tangent_impulse: [Real; 2],
+) -> (Vector, Vector) {
     let force_dir1 = -normal;
     let t1 = force_dir1.orthonormal_vector();
     let t2 = force_dir1.cross(t1);
@@ -123,8 +132,7 @@ pub fn point_impulses_on_first(normal: Vector, impulse: Real, tangent_impulse: [
     )
 }
 
-/// Sum the load and normal force a track's contact pair applied during a step of `dt`,
-/// and report every loaded contact point (world) through `on_point`.
+/// Sum the load and normal force a track's contact pair applied during a step of `dt`.
 pub fn accumulate_track_pair(
     pair: &ContactPair,
     track: ColliderHandle,
@@ -133,20 +141,13 @@ pub fn accumulate_track_pair(
     body_left: Vector,
     dt: f64,
     out: &mut TrackContactForces,
-    mut on_point: impl FnMut(Vector, ColliderHandle),
 ) {
     let Some(rigid) = pair.rigid() else { return };
     let first = pair.collider1 == track;
-    let other = if first { pair.collider2 } else { pair.collider1 };
-    let (Some(track_col), Some(other_col)) = (colliders.get(track), colliders.get(other)) else {
+    let Some(track_col) = colliders.get(track) else {
         return;
     };
     let track_pose = *track_col.position();
-    let c1_pose = if first {
-        track_pose
-    } else {
-        *other_col.position()
-    };
     for m in rigid.solver_manifolds() {
         let normal = m.data.normal;
         let n_out = if first { normal } else { -normal };
@@ -161,7 +162,6 @@ pub fn accumulate_track_pair(
             out.load_n -= (jt.dot(dir) as f64) / dt;
             out.normal_n += (jn.length() as f64) / dt;
             out.points += 1;
-            on_point(c1_pose.transform_point(p.local_p1), other);
         }
     }
 }
@@ -211,9 +211,8 @@ impl BeltDrive {
     pub fn advance(&mut self, dt: f64, load: &TrackContactForces) -> f64 {
         let r = self.cfg.pulley_radius_m;
         let resist = self.resistance(load.normal_n);
-        let force_cmd = self.cfg.speed_kp_n_s_per_m * (self.command - self.speed)
-            + load.load_n
-            + resist;
+        let force_cmd =
+            self.cfg.speed_kp_n_s_per_m * (self.command - self.speed) + load.load_n + resist;
         let omega = self.omega();
         let tau = self.motor.clamp_torque(force_cmd * r, omega);
         self.torque = tau;

@@ -12,11 +12,17 @@ fn x8() -> MotorModel {
 fn torque_speed_line_clamps_torque() {
     let m = x8();
     // At rest the stall torque K_t·U/R_a exceeds the limit: the limit applies.
-    assert_eq!(m.torque_bounds(0.0), (-m.torque_limit_nm, m.torque_limit_nm));
+    assert_eq!(
+        m.torque_bounds(0.0),
+        (-m.torque_limit_nm, m.torque_limit_nm)
+    );
     // Near no-load speed U/K_emf the motor can hardly push forward.
     let w0 = m.supply_v / m.k_emf;
     let (lo, hi) = m.torque_bounds(0.95 * w0);
-    assert!(hi > 0.0 && hi < 0.05 * m.k_t * m.supply_v / m.r_a + 1e-9, "hi {hi}");
+    assert!(
+        hi > 0.0 && hi < 0.05 * m.k_t * m.supply_v / m.r_a + 1e-9,
+        "hi {hi}"
+    );
     assert_eq!(lo, -m.torque_limit_nm);
     // Beyond no-load speed only braking torque is possible (back-emf exceeds the supply).
     let (lo, hi) = m.torque_bounds(1.5 * w0);
@@ -45,14 +51,22 @@ fn horizontal_leg_torque(model: JointModel) -> (f64, f64) {
     let g = sim.sim_config().gravity_m_s2;
     let names = ["fl_link2", "fl_link3", "fl_link4"];
     let masses = [0.9, 0.8, 1.2];
-    let com_local = [[0.133 / 2.0, 0.0, 0.102], [0.185 / 2.0, 0.0, 0.0185], [0.2196 / 2.0, 0.0, 0.0285]];
+    let com_local = [
+        [0.133 / 2.0, 0.0, 0.102],
+        [0.185 / 2.0, 0.0, 0.0185],
+        [0.2196 / 2.0, 0.0, 0.0285],
+    ];
     let joint_pose = poses.iter().find(|(n, _)| n == "fl_link2").unwrap().1;
     let axis = joint_pose.rotation * rapier3d::math::Vector::Z;
     let origin = joint_pose.translation;
     let mut torque = 0.0;
     for ((name, m), c) in names.iter().zip(masses).zip(com_local) {
         let p = poses.iter().find(|(n, _)| n == name).unwrap().1;
-        let com = p.transform_point(rapier3d::math::Vector::new(c[0] as f32, c[1] as f32, c[2] as f32));
+        let com = p.transform_point(rapier3d::math::Vector::new(
+            c[0] as f32,
+            c[1] as f32,
+            c[2] as f32,
+        ));
         let r = com - origin;
         let f = rapier3d::math::Vector::new(0.0, 0.0, -(m * g) as f32);
         torque += r.cross(f).dot(axis) as f64;
@@ -65,7 +79,10 @@ fn horizontal_leg_torque(model: JointModel) -> (f64, f64) {
 fn horizontal_leg_needs_the_gravity_torque_of_its_outboard_links() {
     for model in [JointModel::Impulse, JointModel::Multibody] {
         let (tau, expected) = horizontal_leg_torque(model);
-        assert!(expected.abs() > 5.0, "gravity torque {expected} N·m is implausibly small");
+        assert!(
+            expected.abs() > 5.0,
+            "gravity torque {expected} N·m is implausibly small"
+        );
         let rel = (tau - expected).abs() / expected.abs();
         assert!(
             rel < 0.03,

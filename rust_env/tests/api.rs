@@ -10,14 +10,20 @@ fn bad_input_is_a_typed_error() {
     let mut sim = default_sim();
     let q0 = sim.state().q_target;
     let e = sim.step(&q0[..15], &[0.0; 4]).unwrap_err();
-    assert!(matches!(&e, Error::InvalidInput { name, .. } if name == "joint_targets"), "{e}");
+    assert!(
+        matches!(&e, Error::InvalidInput { name, .. } if name == "joint_targets"),
+        "{e}"
+    );
     assert!(e.to_string().contains("expected 16"), "{e}");
     let mut bad = q0;
     bad[3] = f64::NAN;
     let e = sim.step(&bad, &[0.0; 4]).unwrap_err();
     assert!(e.to_string().contains("element 3"), "{e}");
     let e = sim.step(&q0, &[0.0, f64::INFINITY, 0.0, 0.0]).unwrap_err();
-    assert!(matches!(&e, Error::InvalidInput { name, .. } if name == "track_speeds"), "{e}");
+    assert!(
+        matches!(&e, Error::InvalidInput { name, .. } if name == "track_speeds"),
+        "{e}"
+    );
     let e = sim.step(&q0, &[0.0; 3]).unwrap_err();
     assert!(e.to_string().contains("expected 4"), "{e}");
     // Bad input leaves the simulation usable.
@@ -49,7 +55,13 @@ fn physics_blow_up_ends_the_episode_with_its_reason() {
     }
     let t = ended.expect("the blow-up was not detected");
     assert!(
-        ["runaway_velocity", "non_finite", "deep_penetration", "joint_separation"].contains(&t.kind()),
+        [
+            "runaway_velocity",
+            "non_finite",
+            "deep_penetration",
+            "joint_separation"
+        ]
+        .contains(&t.kind()),
         "{t:?}"
     );
     // Stepping on is refused until reset.
@@ -94,7 +106,11 @@ fn same_seed_and_actions_give_bit_identical_states() {
         let sb = b.step(&q, &v).unwrap();
         let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&sa.q), bits(&sb.q), "q differs at step {k}");
-        assert_eq!(bits(&sa.body_pos), bits(&sb.body_pos), "body differs at step {k}");
+        assert_eq!(
+            bits(&sa.body_pos),
+            bits(&sb.body_pos),
+            "body differs at step {k}"
+        );
         assert_eq!(sa.energy.total_j.to_bits(), sb.energy.total_j.to_bits());
         assert!(sa.termination.is_none());
     }
@@ -127,15 +143,29 @@ fn state_reports_contacts_com_margin_and_scan() {
     let s = sim.state();
     assert_eq!(s.track_contact, [true; 4]);
     assert!(s.contact_points.len() >= 4);
-    assert!(s.contact_points.iter().all(|p| p[2].abs() < 0.01), "contacts on the floor");
+    assert!(
+        s.contact_points.iter().all(|p| p[2].abs() < 0.01),
+        "contacts on the floor"
+    );
     // Symmetric robot: COM near the body centre, inside the support polygon.
-    assert!(s.com[0].abs() < 0.02 && s.com[1].abs() < 0.02, "com {:?}", s.com);
-    assert!(s.stability_margin_m > 0.1, "margin {}", s.stability_margin_m);
+    assert!(
+        s.com[0].abs() < 0.02 && s.com[1].abs() < 0.02,
+        "com {:?}",
+        s.com
+    );
+    assert!(
+        s.stability_margin_m > 0.1,
+        "margin {}",
+        s.stability_margin_m
+    );
     assert!(!s.body_contact && !s.link_contact);
     // The scan (0..1.1 m ahead) sees the 0.2 m riser at x = 1.0 m.
     let scan = &s.height_scan;
     assert_eq!(scan.len(), 12);
-    assert!(scan[0].abs() < 1e-9 && (scan[11] - 0.2).abs() < 1e-9, "{scan:?}");
+    assert!(
+        scan[0].abs() < 1e-9 && (scan[11] - 0.2).abs() < 1e-9,
+        "{scan:?}"
+    );
     // Gravity points down in the body frame of a level robot.
     assert!((s.gravity_body[2] + 1.0).abs() < 0.01);
     assert!((s.height_above_terrain_m - s.body_pos[2]).abs() < 1e-12);
@@ -189,7 +219,10 @@ fn config_errors_name_the_field() {
     // A nested unknown key names its path.
     let bad = text.replacen("kp: 150.0", "kp: 150.0, kq: 1", 1);
     let e = RobotConfig::from_yaml(&bad, "t.yaml", base.clone()).unwrap_err();
-    assert!(e.to_string().contains("joints.fl_joint1") && e.to_string().contains("kq"), "{e}");
+    assert!(
+        e.to_string().contains("joints.fl_joint1") && e.to_string().contains("kq"),
+        "{e}"
+    );
     // Sim config: unknown key and impossible value.
     let e = SimConfig::from_yaml("dt: 0.01", "sim").unwrap_err();
     assert!(e.to_string().contains("dt"), "{e}");
@@ -216,14 +249,22 @@ fn urdf_with_a_massless_link_is_refused_by_name() {
     std::fs::write(dir.join("bad.urdf"), bad).unwrap();
     let mut robot = robot_config();
     robot.urdf = dir.join("bad.urdf").display().to_string();
-    let e = Simulation::new(robot, sim_config()).err().expect("must fail");
-    assert!(e.to_string().contains("fr_link3") && e.to_string().contains("mass"), "{e}");
+    let e = Simulation::new(robot, sim_config())
+        .err()
+        .expect("must fail");
+    assert!(
+        e.to_string().contains("fr_link3") && e.to_string().contains("mass"),
+        "{e}"
+    );
 }
 
 #[test]
 fn course_terrain_is_drawn_from_the_reset_seed() {
     let mut cfg = sim_config();
-    cfg.terrain = TerrainKind::Course { spec: Default::default(), seed: 0 };
+    cfg.terrain = TerrainKind::Course {
+        spec: Default::default(),
+        seed: 0,
+    };
     cfg.start_xy_m = [0.0, 0.0];
     let mut sim = Simulation::new(robot_config(), cfg).unwrap();
     sim.reset(3, None).unwrap();

@@ -10,7 +10,9 @@ fn to_na(p: &rapier3d::math::Pose) -> Isometry3<f64> {
     let r = p.rotation;
     Isometry3::from_parts(
         Translation3::new(t.x as f64, t.y as f64, t.z as f64),
-        UnitQuaternion::from_quaternion(Quaternion::new(r.w as f64, r.x as f64, r.y as f64, r.z as f64)),
+        UnitQuaternion::from_quaternion(Quaternion::new(
+            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+        )),
     )
 }
 
@@ -29,7 +31,10 @@ fn max_link_error(sim: &Simulation) -> f64 {
             let phys = to_na(&poses.iter().find(|(n, _)| *n == name).unwrap().1);
             let fk = body * f;
             // Compare the link origin and a point 0.2 m along its x axis (catches rotations).
-            for p in [nalgebra::Point3::origin(), nalgebra::Point3::new(0.2, 0.0, 0.0)] {
+            for p in [
+                nalgebra::Point3::origin(),
+                nalgebra::Point3::new(0.2, 0.0, 0.0),
+            ] {
                 worst = worst.max((phys * p - fk * p).norm());
             }
         }
@@ -55,7 +60,10 @@ fn urdf_link_poses_match_dh_forward_kinematics() {
             cfg.joint_model = model;
             let mut sim = Simulation::new(robot.clone(), cfg.clone()).unwrap();
             let e0 = max_link_error(&sim);
-            assert!(e0 < 1e-3, "{model:?} {q:?}: link error {e0} m right after reset");
+            assert!(
+                e0 < 1e-3,
+                "{model:?} {q:?}: link error {e0} m right after reset"
+            );
             // And after simulating: pinned in the air, holding the posture for 1 s. Only the
             // multibody model keeps its joints exact; impulse joints open by a few mm under
             // load (measured in docs/performance.md), so they are checked at reset only.

@@ -39,7 +39,10 @@ fn stopped_belts_do_not_creep() {
     run(&mut sim, &q0, [0.0; 4], 150); // 3 s
     let p1 = sim.state().body_pos;
     let drift = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
-    assert!(drift < 2e-3, "robot crept {drift} m in 3 s with stopped belts");
+    assert!(
+        drift < 2e-3,
+        "robot crept {drift} m in 3 s with stopped belts"
+    );
 }
 
 #[test]
@@ -58,13 +61,20 @@ fn differential_belt_speeds_turn_the_robot() {
     let mut sim = default_sim();
     run(&mut sim, &q0, [0.25, 0.05, 0.25, 0.05], 150);
     let right_turn = yaw(sim.state().body_quat);
-    assert!(right_turn < -0.2, "expected a right turn, yaw {right_turn} rad");
+    assert!(
+        right_turn < -0.2,
+        "expected a right turn, yaw {right_turn} rad"
+    );
     // Spinning on the spot: opposite speeds, almost no translation.
     let mut sim = default_sim();
     run(&mut sim, &q0, [-0.15, 0.15, -0.15, 0.15], 100);
     let s = sim.state();
     assert!(yaw(s.body_quat).abs() > 0.2);
-    assert!(s.body_pos[0].hypot(s.body_pos[1]) < 0.1, "spin drifted {:?}", s.body_pos);
+    assert!(
+        s.body_pos[0].hypot(s.body_pos[1]) < 0.1,
+        "spin drifted {:?}",
+        s.body_pos
+    );
 }
 
 #[test]
@@ -92,5 +102,9 @@ fn track_motor_power_follows_contact_forces() {
     let mut sim = default_sim();
     run(&mut sim, &q0, [0.0; 4], 50);
     let e = &sim.state().energy;
-    assert!(e.track_mech_j.iter().sum::<f64>() < 1e-3, "{:?}", e.track_mech_j);
+    assert!(
+        e.track_mech_j.iter().sum::<f64>() < 1e-3,
+        "{:?}",
+        e.track_mech_j
+    );
 }

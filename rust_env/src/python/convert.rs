@@ -54,7 +54,10 @@ pub fn state_dict<'py>(py: Python<'py>, s: &State) -> PyResult<Bound<'py, PyDict
     d.set_item("track_contact", PyArray1::from_slice(py, &s.track_contact))?;
     let flat: Vec<f64> = s.contact_points.iter().flatten().copied().collect();
     let n = s.contact_points.len();
-    d.set_item("contact_points", PyArray1::from_vec(py, flat).reshape([n, 3])?)?;
+    d.set_item(
+        "contact_points",
+        PyArray1::from_vec(py, flat).reshape([n, 3])?,
+    )?;
     d.set_item("body_pos", arr(py, &s.body_pos))?;
     d.set_item("body_quat", arr(py, &s.body_quat))?;
     d.set_item("body_linvel", arr(py, &s.body_linvel))?;
@@ -85,10 +88,11 @@ pub fn state_dict<'py>(py: Python<'py>, s: &State) -> PyResult<Bound<'py, PyDict
 /// dtype=float64)`); anything else is an `InvalidInputError` naming `name`. Length and
 /// finiteness are checked by the core.
 pub fn f64_vector(py: Python<'_>, x: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
-    let fast = x
-        .cast::<PyArray1<f64>>()
-        .ok()
-        .and_then(|a| a.try_readonly().ok().and_then(|r| r.as_slice().ok().map(<[f64]>::to_vec)));
+    let fast = x.cast::<PyArray1<f64>>().ok().and_then(|a| {
+        a.try_readonly()
+            .ok()
+            .and_then(|r| r.as_slice().ok().map(<[f64]>::to_vec))
+    });
     if let Some(v) = fast {
         return Ok(v);
     }
@@ -110,7 +114,10 @@ pub fn f64_vector(py: Python<'_>, x: &Bound<'_, PyAny>, name: &str) -> PyResult<
         )
     })?;
     let v = a.readonly().as_slice().map(<[f64]>::to_vec).map_err(|e| {
-        to_py_err(py, Error::invalid(name, format!("cannot read the array: {e}")))
+        to_py_err(
+            py,
+            Error::invalid(name, format!("cannot read the array: {e}")),
+        )
     })?;
     debug_assert_eq!(a.len(), v.len());
     Ok(v)

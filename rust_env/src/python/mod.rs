@@ -44,7 +44,39 @@ fn merged_sim_config(
     }
     let text = serde_yaml::to_string(&m)
         .map_err(|e| crate::Error::config(source_name, "(document)", e.to_string()))?;
-    SimConfig::from_yaml(&text, source_name)
+    SimConfig::from_yaml(&text, source_name).map_err(|e| match e {
+        // serde_yaml's "at line L column C" points into the merged text, not a user file.
+        crate::Error::Config {
+            source_name,
+            field,
+            message,
+        } => crate::Error::Config {
+            source_name,
+            field,
+            message: strip_location(&message).to_string(),
+        },
+        other => other,
+    })
+}
+
+/// `message` without a trailing " at line L column C".
+fn strip_location(message: &str) -> &str {
+    let Some(i) = message.rfind(" at line ") else {
+        return message;
+    };
+    let rest = &message[i + " at line ".len()..];
+    let mut parts = rest.split(" column ");
+    match (parts.next(), parts.next(), parts.next()) {
+        (Some(l), Some(c), None)
+            if !l.is_empty()
+                && !c.is_empty()
+                && l.bytes().all(|b| b.is_ascii_digit())
+                && c.bytes().all(|b| b.is_ascii_digit()) =>
+        {
+            &message[..i]
+        }
+        _ => message,
+    }
 }
 
 /// The simulated Cricket robot on its terrain.
@@ -98,7 +130,10 @@ impl PySimulation {
                     )
                 })?;
                 let name = path.display().to_string();
-                (yaml_mapping(&text, &name).map_err(|e| to_py_err(py, e))?, name)
+                (
+                    yaml_mapping(&text, &name).map_err(|e| to_py_err(py, e))?,
+                    name,
+                )
             }
             None => (serde_yaml::Mapping::new(), "defaults".to_string()),
         };
@@ -109,9 +144,7 @@ impl PySimulation {
         let sim_cfg = merged_sim_config(&base, &over, &source).map_err(|e| to_py_err(py, e))?;
         let base_sim = match serde_yaml::to_value(&sim_cfg) {
             Ok(serde_yaml::Value::Mapping(m)) => m,
-            _ => {
-                return Err(ErrorKind::Base.err(py, "internal error: cannot serialise SimConfig"))
-            }
+            _ => return Err(ErrorKind::Base.err(py, "internal error: cannot serialise SimConfig")),
         };
         let inner = guarded(py, move || {
             let robot = RobotConfig::from_file(&robot_path)?;
