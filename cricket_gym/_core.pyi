@@ -6,14 +6,28 @@ from typing import Any, Final, Self, TypeAlias, TypedDict
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import disjoint_base
+
+__all__ = [
+    "N_JOINTS",
+    "N_TRACKS",
+    "ConfigError",
+    "CricketGymError",
+    "InvalidInputError",
+    "PhysicsError",
+    "Simulation",
+    "UnreachableError",
+    "UrdfError",
+    "__version__",
+]
 
 __version__: Final[str]
 N_JOINTS: Final[int]
 N_TRACKS: Final[int]
 
-FloatArray: TypeAlias = npt.NDArray[np.float64]
-BoolArray: TypeAlias = npt.NDArray[np.bool_]
-SimConfigArg: TypeAlias = Mapping[str, Any] | str | None
+_FloatArray: TypeAlias = npt.NDArray[np.float64]
+_BoolArray: TypeAlias = npt.NDArray[np.bool_]
+_SimConfigArg: TypeAlias = Mapping[str, Any] | str | None
 
 class CricketGymError(Exception):
     """Base class of every cricket-gym error; raised itself for internal errors."""
@@ -33,19 +47,19 @@ class UrdfError(CricketGymError, ValueError):
 class PhysicsError(CricketGymError):
     """The physics simulation failed."""
 
-class Termination(TypedDict):
+class _Termination(TypedDict):
     kind: str
     message: str
 
-class EnergyDict(TypedDict):
+class _EnergyDict(TypedDict):
     total_j: float
     mech_j: float
     heat_j: float
-    joint_mech_j: FloatArray
-    joint_heat_j: FloatArray
-    track_mech_j: FloatArray
-    track_heat_j: FloatArray
-    leg_j: FloatArray
+    joint_mech_j: _FloatArray
+    joint_heat_j: _FloatArray
+    track_mech_j: _FloatArray
+    track_heat_j: _FloatArray
+    leg_j: _FloatArray
     distance_m: float
     displacement_m: float
     energy_per_m: float
@@ -54,42 +68,43 @@ class EnergyDict(TypedDict):
     step_mech_j: float
     step_heat_j: float
 
-class StateDict(TypedDict):
+class _StateDict(TypedDict):
     time_s: float
     steps: int
-    q: FloatArray
-    qd: FloatArray
-    tau: FloatArray
-    q_target: FloatArray
-    track_speed: FloatArray
-    track_command: FloatArray
-    track_tau: FloatArray
-    track_omega: FloatArray
-    track_load_n: FloatArray
-    track_normal_n: FloatArray
-    track_contact: BoolArray
-    contact_points: FloatArray
-    body_pos: FloatArray
-    body_quat: FloatArray
-    body_linvel: FloatArray
-    body_angvel: FloatArray
-    gravity_body: FloatArray
-    com: FloatArray
+    q: _FloatArray
+    qd: _FloatArray
+    tau: _FloatArray
+    q_target: _FloatArray
+    track_speed: _FloatArray
+    track_command: _FloatArray
+    track_tau: _FloatArray
+    track_omega: _FloatArray
+    track_load_n: _FloatArray
+    track_normal_n: _FloatArray
+    track_contact: _BoolArray
+    contact_points: _FloatArray
+    body_pos: _FloatArray
+    body_quat: _FloatArray
+    body_linvel: _FloatArray
+    body_angvel: _FloatArray
+    gravity_body: _FloatArray
+    com: _FloatArray
     stability_margin_m: float
     body_contact: bool
     link_contact: bool
     max_penetration_m: float
     max_joint_separation_m: float
-    height_scan: FloatArray
+    height_scan: _FloatArray
     height_above_terrain_m: float
-    energy: EnergyDict
-    termination: Termination | None
+    energy: _EnergyDict
+    termination: _Termination | None
 
-class TerrainBox(TypedDict):
-    min: FloatArray
-    max: FloatArray
+class _TerrainBox(TypedDict):
+    min: _FloatArray
+    max: _FloatArray
     friction: float
 
+@disjoint_base
 class Simulation:
     """The simulated Cricket robot on its terrain."""
 
@@ -97,13 +112,13 @@ class Simulation:
         cls,
         config_dir: str | os.PathLike[str] | None = None,
         robot_yaml: str | os.PathLike[str] | None = None,
-        sim_config: SimConfigArg = None,
+        sim_config: _SimConfigArg = None,
     ) -> Self: ...
-    def reset(self, seed: int = 0, sim_config: SimConfigArg = None) -> StateDict:
+    def reset(self, seed: int = 0, sim_config: _SimConfigArg = None) -> _StateDict:
         """Start a new episode and return its first state."""
-    def step(self, joint_targets: npt.ArrayLike, track_speeds: npt.ArrayLike) -> StateDict:
+    def step(self, joint_targets: npt.ArrayLike, track_speeds: npt.ArrayLike) -> _StateDict:
         """Advance one control period with 16 joint targets (rad) and 4 belt speeds (m/s)."""
-    def state(self) -> StateDict:
+    def state(self) -> _StateDict:
         """The state after the last reset or step."""
     @property
     def joint_names(self) -> list[str]:
@@ -123,9 +138,9 @@ class Simulation:
     @property
     def h_t_m(self) -> float:
         """Track height h_t (m)."""
-    def link_poses(self) -> list[tuple[str, FloatArray, FloatArray]]:
+    def link_poses(self) -> list[tuple[str, _FloatArray, _FloatArray]]:
         """World poses of every URDF link: (name, position (3,), quaternion w, x, y, z (4,))."""
-    def terrain_boxes(self) -> list[TerrainBox]:
+    def terrain_boxes(self) -> list[_TerrainBox]:
         """The terrain's boxes besides the floor."""
     def sim_config_yaml(self) -> str:
         """The sim config in force, as YAML text."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -43,12 +44,13 @@ def sim() -> cg.Simulation:
     return cg.Simulation()
 
 
-def run(sim: _core.Simulation, seed: int, n: int, speed: float = 0.2) -> list[dict]:
+def run(sim: _core.Simulation, seed: int, n: int, speed: float = 0.2) -> list[dict[str, Any]]:
+    """Reset with `seed`, then hold the initial targets for `n` steps at belt `speed`."""
     state = sim.reset(seed)
     targets = state["q_target"].copy()
-    states = [state]
+    states = [cast(dict[str, Any], state)]
     for _ in range(n):
-        states.append(sim.step(targets, np.full(4, speed)))
+        states.append(cast(dict[str, Any], sim.step(targets, np.full(4, speed))))
     return states
 
 
@@ -189,7 +191,7 @@ def test_robot_yaml_with_absolute_urdf_loads(tmp_path: Path) -> None:
 
 def test_robot_yaml_missing_joint(tmp_path: Path) -> None:
     path = robot_yaml_without(tmp_path, "rr_joint3")
-    with pytest.raises(cg.ConfigError, match="joints") as info:
+    with pytest.raises(cg.ConfigError, match="joints.rr_joint3") as info:
         cg.Simulation(robot_yaml=path)
     assert str(path) in str(info.value)
     # With the count right (the joint renamed), the error names the missing joint itself.
@@ -221,8 +223,8 @@ def test_exception_hierarchy() -> None:
     assert issubclass(cg.CricketGymError, Exception)
     for cls in (cg.ConfigError, cg.InvalidInputError, cg.UrdfError):
         assert issubclass(cls, cg.CricketGymError) and issubclass(cls, ValueError)
-    for cls in (cg.UnreachableError, cg.PhysicsError):
-        assert issubclass(cls, cg.CricketGymError) and not issubclass(cls, ValueError)
+    for other in (cg.UnreachableError, cg.PhysicsError):
+        assert issubclass(other, cg.CricketGymError) and not issubclass(other, ValueError)
     assert cg.ConfigError is _core.ConfigError
     assert cg.ConfigError.__module__ == "cricket_gym._core"
     assert cg.ConfigError.__doc__

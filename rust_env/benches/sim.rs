@@ -6,8 +6,9 @@
 //! - `stairs_moving_targets`: one step of 2·h_t (default `StairsSpec` otherwise), start at
 //!   x = 0, every joint target = initial posture + 0.15·sin(2π·0.5·t + φ_k), belts at 0.1 m/s.
 //!
-//! One iteration is one `step` call (`dt_s × substeps` of simulated time). A termination
-//! resets the episode (inside the timed loop, counted and printed). For the real-time factor
+//! One iteration is one `step` call (`dt_s × substeps` of simulated time). A termination, or
+//! 20 s of episode time, resets the episode inside the timed loop (terminations are counted
+//! and printed; a reset costs about as much as a few steps). For the real-time factor
 //! and the joint-separation figures see `examples/bench_report.rs` and `docs/performance.md`.
 
 use std::f64::consts::PI;
@@ -19,6 +20,9 @@ use cricket_env::{JointModel, Simulation, TerrainKind, N_JOINTS, N_TRACKS};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 const CONFIG_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
+/// Episodes are cut at this much simulated time (as in `bench_report`), so the robot stays
+/// near the staircase however many iterations criterion asks for.
+const EPISODE_S: f64 = 20.0;
 
 fn model_name(m: JointModel) -> &'static str {
     match m {
@@ -63,13 +67,14 @@ fn bench_scenario(
                 let q = targets(&q0, sim.state().time_s);
                 let done = {
                     let s = sim.step(black_box(&q), black_box(&belts)).expect("step");
-                    if steps < 400 && steps % 50 == 0 { eprintln!("DEBUG {} t={} pos={:?} sep={}", steps, s.time_s, s.body_pos, s.max_joint_separation_m); }
                     s.termination.is_some()
                 };
                 steps += 1;
                 if done {
                     terminations += 1;
-                    sim.reset(terminations, None).expect("reset");
+                }
+                if done || sim.state().time_s >= EPISODE_S {
+                    sim.reset(0, None).expect("reset");
                 }
             })
         });

@@ -110,12 +110,10 @@ fn run(sim: &mut Simulation, cfg: &SimConfig, scenario: Scenario, duration_s: f6
         let s = sim.step(&targets, &belts).expect("step");
         stats.max_sep_m = stats.max_sep_m.max(s.max_joint_separation_m);
         stats.sum_sep_m += s.max_joint_separation_m;
-        if stats.control_steps % 50 == 0 { eprintln!("DEBUGR t={} pos={:?} sep={}", s.time_s, s.body_pos, s.max_joint_separation_m); }
         stats.control_steps += 1;
         if let Some(t) = &s.termination {
             stats.terminations += 1;
             *stats.kinds.entry(t.kind()).or_default() += 1;
-            eprintln!("DEBUG term at t={} pos={:?} {}", s.time_s, s.body_pos, t);
             sim.reset(seed, None).expect("reset");
             seed += 1;
         }

@@ -290,15 +290,20 @@ impl RobotConfig {
                 format!("expected 4 leg names, got {}", self.legs.len()),
             ));
         }
+        for leg in &self.legs {
+            for j in 1..=4 {
+                let name = format!("{leg}_joint{j}");
+                if !self.joints.contains_key(&name) {
+                    return Err(Error::config(
+                        src,
+                        format!("joints.{name}"),
+                        "missing: every leg needs joint1..joint4",
+                    ));
+                }
+            }
+        }
         for (name, m) in &self.motor_models {
             m.validate(src, &format!("motor_models.{name}"))?;
-        }
-        if self.joints.len() != 16 {
-            return Err(Error::config(
-                src,
-                "joints",
-                format!("expected 16 joints (4 per leg), got {}", self.joints.len()),
-            ));
         }
         for (name, j) in &self.joints {
             let p = format!("joints.{name}");
@@ -366,6 +371,13 @@ impl RobotConfig {
             if !self.posture_sign.contains_key(leg) {
                 return Err(Error::config(src, format!("posture_sign.{leg}"), "missing"));
             }
+        }
+        if self.joints.len() != 16 {
+            return Err(Error::config(
+                src,
+                "joints",
+                format!("expected 16 joints (4 per leg), got {}", self.joints.len()),
+            ));
         }
         if self.tracks.len() != 4 {
             return Err(Error::config(

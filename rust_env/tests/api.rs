@@ -211,7 +211,7 @@ fn config_errors_name_the_field() {
         .collect::<Vec<_>>()
         .join("\n");
     let e = RobotConfig::from_yaml(&without, "t.yaml", base.clone()).unwrap_err();
-    assert!(e.to_string().contains("joints"), "{e}");
+    assert!(e.to_string().contains("joints.rl_joint3"), "{e}");
     // A non-positive motor constant names its path.
     let bad = text.replacen("k_t: 7.27", "k_t: -1.0", 1);
     let e = RobotConfig::from_yaml(&bad, "t.yaml", base.clone()).unwrap_err();
