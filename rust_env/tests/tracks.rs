@@ -108,3 +108,22 @@ fn track_motor_power_follows_contact_forces() {
         e.track_mech_j
     );
 }
+
+#[test]
+fn track_contact_forces_balance_the_robot() {
+    // The belt loads and normal forces are read back from rapier's contact impulses (its
+    // tangent basis rebuilt from the normal). Statics check that reconstruction: the normal
+    // forces carry the weight and the belt loads cancel at rest.
+    let mut sim = default_sim();
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [0.0; 4], 50);
+    let mass = 22.6;
+    let s = sim.state();
+    let weight: f64 = s.track_normal_n.iter().sum();
+    assert!((weight - mass * 9.81).abs() < 0.02 * mass * 9.81, "Σ normal {weight} N");
+    let net: f64 = s.track_load_n.iter().sum();
+    assert!(net.abs() < 1.0, "at rest the belt loads cancel, got {net} N");
+    // Known gap (see docs/design.md): while the robot accelerates, the net traction read back
+    // from rapier's friction impulses came to about 60 % of mass × acceleration in our
+    // measurement, so only the static balance is asserted here.
+}
