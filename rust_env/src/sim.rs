@@ -152,14 +152,16 @@ pub struct State {
     pub track_speed: [f64; N_TRACKS],
     /// Commanded belt speeds (m/s).
     pub track_command: [f64; N_TRACKS],
-    /// Track motor torques (N·m).
+    /// Track motor torques (N·m), mean over the last control period.
     pub track_tau: [f64; N_TRACKS],
     /// Pulley speeds (rad/s).
     pub track_omega: [f64; N_TRACKS],
-    /// Load force on each belt (N).
+    /// Load force on each belt (N), mean over the last control period.
     pub track_load_n: [f64; N_TRACKS],
-    /// Normal force on each track (N).
+    /// Normal force on each track (N), mean over the last control period.
     pub track_normal_n: [f64; N_TRACKS],
+    /// Friction force of the terrain on each track (world, N), mean over the last control period.
+    pub track_friction_n: [[f64; 3]; N_TRACKS],
     /// Whether each track touches the terrain.
     pub track_contact: [bool; N_TRACKS],
     /// Track-terrain contact points (world, m).
@@ -374,6 +376,19 @@ impl Simulation {
         self.world.detect_collisions(&self.hooks, &());
     }
 
+    /// Linear momentum of the whole robot (kg·m/s, world): Σ mᵢ vᵢ over its links.
+    pub fn linear_momentum(&self) -> [f64; 3] {
+        let mut p = [0.0; 3];
+        for (_, h) in &self.links {
+            let rb = &self.world.bodies[*h];
+            let v = v3(rb.linvel());
+            for a in 0..3 {
+                p[a] += rb.mass() as f64 * v[a];
+            }
+        }
+        p
+    }
+
     /// World poses of every URDF link, in URDF order (name, pose).
     pub fn link_poses(&self) -> Vec<(String, Pose)> {
         self.links
@@ -415,8 +430,7 @@ impl Simulation {
             stability_margin_m: f64::NEG_INFINITY,
             ..State::default()
         };
-        // Settle the contacts once so the first observation has forces and contact points,
-        // without advancing time: a zero-length read of the current configuration.
+        // A zero-length read of the initial configuration (no time passes, no forces yet).
         self.read_state(0.0, 0.0, 0.0, 0.0, 0.0)?;
         Ok(&self.state)
     }
@@ -792,6 +806,10 @@ impl Simulation {
         let mut qd_all = [0.0; N_JOINTS];
         let mut track_tau = [0.0; N_TRACKS];
         let mut track_omega = [0.0; N_TRACKS];
+        // Track quantities are reported as means over the control period's physics steps.
+        let mut track_tau_sum = [0.0; N_TRACKS];
+        let mut forces_sum = [TrackContactForces::default(); N_TRACKS];
+        let mut done_substeps = 0usize;
         for _ in 0..self.sim_cfg.substeps {
             for (_, h) in &self.links {
                 let rb = &mut self.world.bodies[*h];
@@ -837,6 +855,17 @@ impl Simulation {
             e_step += sample.mech_j + sample.heat_j;
             let pen = self.read_contacts(dt);
             max_pen = max_pen.max(pen);
+            done_substeps += 1;
+            for i in 0..N_TRACKS {
+                track_tau_sum[i] += track_tau[i];
+                let (f, acc) = (&self.track_forces[i], &mut forces_sum[i]);
+                acc.load_n += f.load_n;
+                acc.normal_n += f.normal_n;
+                acc.points += f.points;
+                for a in 0..3 {
+                    acc.friction_n[a] += f.friction_n[a];
+                }
+            }
             if let Some(t) = self.detect_blowup(max_pen, max_sep) {
                 self.state.termination = Some(t);
                 self.finished = true;
@@ -844,7 +873,14 @@ impl Simulation {
             }
         }
         self.state.tau = tau;
-        self.state.track_tau = track_tau;
+        let n = done_substeps.max(1) as f64;
+        for i in 0..N_TRACKS {
+            self.state.track_tau[i] = track_tau_sum[i] / n;
+            let f = &forces_sum[i];
+            self.state.track_load_n[i] = f.load_n / n;
+            self.state.track_normal_n[i] = f.normal_n / n;
+            self.state.track_friction_n[i] = f.friction_n.map(|v| v / n);
+        }
         self.state.steps += 1;
         self.read_state(e_step, e_mech, e_heat, max_pen, max_sep)?;
         Ok(&self.state)
@@ -940,8 +976,6 @@ impl Simulation {
             s.track_speed[i] = self.belts[i].speed;
             s.track_command[i] = self.belts[i].command;
             s.track_omega[i] = self.belts[i].omega();
-            s.track_load_n[i] = self.track_forces[i].load_n;
-            s.track_normal_n[i] = self.track_forces[i].normal_n;
         }
         let body = &self.world.bodies[self.body];
         let pos = body.translation();

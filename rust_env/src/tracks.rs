@@ -111,6 +111,8 @@ pub struct TrackContactForces {
     pub normal_n: f64,
     /// Number of contact points that carried load.
     pub points: usize,
+    /// Total friction force on the track (world, N).
+    pub friction_n: [f64; 3],
 }
 
 /// Impulses of one contact point on collider 1 of its manifold, in world coordinates:
@@ -162,6 +164,9 @@ pub fn accumulate_track_pair(
             out.load_n -= (jt.dot(dir) as f64) / dt;
             out.normal_n += (jn.length() as f64) / dt;
             out.points += 1;
+            for (a, c) in out.friction_n.iter_mut().zip([jt.x, jt.y, jt.z]) {
+                *a += c as f64 / dt;
+            }
         }
     }
 }

@@ -112,18 +112,53 @@ fn track_motor_power_follows_contact_forces() {
 #[test]
 fn track_contact_forces_balance_the_robot() {
     // The belt loads and normal forces are read back from rapier's contact impulses (its
-    // tangent basis rebuilt from the normal). Statics check that reconstruction: the normal
-    // forces carry the weight and the belt loads cancel at rest.
+    // tangent basis rebuilt from the normal). Newton's laws check that reconstruction.
     let mut sim = default_sim();
     let q0 = sim.state().q_target;
     run(&mut sim, &q0, [0.0; 4], 50);
     let mass = 22.6;
     let s = sim.state();
     let weight: f64 = s.track_normal_n.iter().sum();
-    assert!((weight - mass * 9.81).abs() < 0.02 * mass * 9.81, "Σ normal {weight} N");
+    assert!(
+        (weight - mass * 9.81).abs() < 0.02 * mass * 9.81,
+        "Σ normal {weight} N"
+    );
     let net: f64 = s.track_load_n.iter().sum();
-    assert!(net.abs() < 1.0, "at rest the belt loads cancel, got {net} N");
-    // Known gap (see docs/design.md): while the robot accelerates, the net traction read back
-    // from rapier's friction impulses came to about 60 % of mass × acceleration in our
-    // measurement, so only the static balance is asserted here.
+    assert!(
+        net.abs() < 1.0,
+        "at rest the belt loads cancel, got {net} N"
+    );
+    // Ramp the belts at 0.5 m/s²: the net traction (mean over each control period) is the
+    // rate of change of the robot's momentum.
+    let dt = sim.sim_config().control_period_s();
+    let mut traction = 0.0;
+    let mut friction_x = 0.0;
+    let mut p0 = 0.0;
+    let mut t0 = 0.0;
+    for k in 1..=40 {
+        let v = 0.5 * dt * k as f64;
+        let s = sim.step(&q0, &[v; 4]).unwrap().clone();
+        if k == 10 {
+            p0 = sim.linear_momentum()[0];
+            t0 = s.time_s;
+        } else if k > 10 {
+            traction += s.track_load_n.iter().sum::<f64>() * dt;
+            friction_x += s.track_friction_n.iter().map(|f| f[0]).sum::<f64>() * dt;
+        }
+    }
+    let span = sim.state().time_s - t0;
+    let dpdt = (sim.linear_momentum()[0] - p0) / span;
+    let (traction, friction_x) = (traction / span, friction_x / span);
+    assert!(
+        (dpdt - mass * 0.5).abs() < 0.1 * mass * 0.5,
+        "dp/dt {dpdt} N"
+    );
+    assert!(
+        (friction_x - dpdt).abs() < 0.02 * dpdt,
+        "friction {friction_x} N vs dp/dt {dpdt} N"
+    );
+    assert!(
+        (traction - dpdt).abs() < 0.02 * dpdt,
+        "belt loads {traction} N vs dp/dt {dpdt} N"
+    );
 }
