@@ -81,6 +81,7 @@ class _StateDict(TypedDict):
     track_omega: _FloatArray
     track_load_n: _FloatArray
     track_normal_n: _FloatArray
+    track_friction_n: _FloatArray
     track_contact: _BoolArray
     contact_points: _FloatArray
     body_pos: _FloatArray

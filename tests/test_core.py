@@ -22,6 +22,7 @@ ARRAY_SHAPES: dict[str, tuple[int, ...]] = {
     "track_omega": (4,),
     "track_load_n": (4,),
     "track_normal_n": (4,),
+    "track_friction_n": (4, 3),
     "body_pos": (3,),
     "body_quat": (4,),
     "body_linvel": (3,),

@@ -51,6 +51,11 @@ pub fn state_dict<'py>(py: Python<'py>, s: &State) -> PyResult<Bound<'py, PyDict
     d.set_item("track_omega", arr(py, &s.track_omega))?;
     d.set_item("track_load_n", arr(py, &s.track_load_n))?;
     d.set_item("track_normal_n", arr(py, &s.track_normal_n))?;
+    let fr: Vec<f64> = s.track_friction_n.iter().flatten().copied().collect();
+    d.set_item(
+        "track_friction_n",
+        PyArray1::from_vec(py, fr).reshape([s.track_friction_n.len(), 3])?,
+    )?;
     d.set_item("track_contact", PyArray1::from_slice(py, &s.track_contact))?;
     let flat: Vec<f64> = s.contact_points.iter().flatten().copied().collect();
     let n = s.contact_points.len();
