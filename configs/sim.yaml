@@ -4,7 +4,9 @@
 dt_s: 0.005            # physics step (s): 200 Hz, as legged_gym
 substeps: 4            # physics steps per control step: 50 Hz control
 joint_model: impulse  # impulse (fast, ~3 mm joint play under load) | multibody (exact, ~7x slower)
-solver_iterations: 2
+solver_iterations: 2   # rapier substeps per physics step
+pgs_iterations: 2      # rapier PGS iterations per substep: 2 keeps impulse joints within ~4 mm
+ccd: false             # continuous collision detection (nothing tunnels at these speeds)
 gravity_m_s2: 9.81
 terrain: {kind: flat}   # or {kind: stairs, rise_ht: 2, n_steps: 3, ...} or {kind: course, seed: 0, spec: {...}}
 start_xy_m: [0.0, 0.0]
@@ -13,7 +15,7 @@ scan_lateral_m: [0.0]
 max_linear_speed_m_s: 20.0
 max_angular_speed_rad_s: 100.0
 max_penetration_m: 0.05
-max_joint_separation_m: 0.02
+max_joint_separation_m: 0.05   # impulse joints open to ~20 mm in lively motion (docs/performance.md); a blow-up goes far beyond
 mass_scale: 1.0
 friction_scale: 1.0
 init_joint_noise_rad: 0.0

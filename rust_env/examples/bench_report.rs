@@ -219,11 +219,12 @@ fn main() {
     let base = Simulation::from_config_dir(CONFIG_DIR).expect("load configs");
     let d = base.sim_config();
     println!(
-        "- default config: {} joints, dt {} s, {} substeps, {} solver iterations",
+        "- default config: {} joints, dt {} s, {} substeps, {} solver iterations, {} PGS iterations",
         model_name(d.joint_model),
         d.dt_s,
         d.substeps,
-        d.solver_iterations
+        d.solver_iterations,
+        d.pgs_iterations
     );
     println!(
         "- warm-up {WARMUP_S} s, then {RUN_S} s of simulated time, {repeats} repeats per row: \

@@ -154,8 +154,15 @@ pub struct SimConfig {
     pub substeps: usize,
     /// Multibody or impulse joints.
     pub joint_model: JointModel,
-    /// rapier's solver iterations per step.
+    /// rapier's solver iterations (substeps) per physics step.
     pub solver_iterations: usize,
+    /// rapier's internal PGS iterations per solver iteration: cheaper than substeps, and what
+    /// keeps impulse joints closed (measured: 11 mm → 3.8 mm peak separation from 1 to 2).
+    pub pgs_iterations: usize,
+    /// Continuous collision detection. Off by default: at the robot's speeds (a fall from a
+    /// step moves about 1 cm per 5 ms step against 5 cm track radii) nothing can tunnel, and
+    /// it costs about 3 % of the step (callgrind).
+    pub ccd: bool,
     /// Gravity (m/s², along −Z).
     pub gravity_m_s2: f64,
     /// The terrain.
@@ -189,6 +196,8 @@ impl Default for SimConfig {
             substeps: 4,
             joint_model: JointModel::Impulse,
             solver_iterations: 2,
+            pgs_iterations: 2,
+            ccd: false,
             gravity_m_s2: 9.81,
             terrain: TerrainKind::Flat,
             start_xy_m: [0.0, 0.0],
@@ -197,7 +206,7 @@ impl Default for SimConfig {
             max_linear_speed_m_s: 20.0,
             max_angular_speed_rad_s: 100.0,
             max_penetration_m: 0.05,
-            max_joint_separation_m: 0.02,
+            max_joint_separation_m: 0.05,
             mass_scale: 1.0,
             friction_scale: 1.0,
             init_joint_noise_rad: 0.0,

@@ -376,6 +376,12 @@ impl Simulation {
         self.world.detect_collisions(&self.hooks, &());
     }
 
+    /// Current separation of each joint's two anchors (m): zero for multibody joints, the
+    /// constraint error for impulse joints.
+    pub fn joint_separations(&self) -> [f64; N_JOINTS] {
+        std::array::from_fn(|k| self.joint_state(k).2)
+    }
+
     /// Linear momentum of the whole robot (kg·m/s, world): Σ mᵢ vᵢ over its links.
     pub fn linear_momentum(&self) -> [f64; 3] {
         let mut p = [0.0; 3];
@@ -441,7 +447,12 @@ impl Simulation {
         world.gravity = Vector::new(0.0, 0.0, -(cfg.gravity_m_s2 as Real));
         world.integration_parameters.dt = cfg.dt_s as Real;
         world.integration_parameters.num_solver_iterations = cfg.solver_iterations;
+        world.integration_parameters.num_internal_pgs_iterations = cfg.pgs_iterations;
         world.integration_parameters.friction_model = FrictionModel::Coulomb;
+        if !cfg.ccd {
+            // rapier's 0 substeps switches continuous collision detection off world-wide.
+            world.integration_parameters.max_ccd_substeps = 0;
+        }
         let fs = cfg.friction_scale;
 
         // Terrain: the floor and the boxes, fixed, in the terrain group.
