@@ -3,7 +3,7 @@
 # docs/design.md and docs/performance.md.
 dt_s: 0.005            # physics step (s): 200 Hz, as legged_gym
 substeps: 4            # physics steps per control step: 50 Hz control
-joint_model: impulse  # impulse (fast, ~3 mm joint play under load) | multibody (exact, ~7x slower)
+joint_model: impulse  # impulse (fast, a few mm of joint play) | multibody (exact, ~5x slower)
 solver_iterations: 2   # rapier substeps per physics step
 pgs_iterations: 2      # rapier PGS iterations per substep: 2 keeps impulse joints within ~4 mm
 ccd: false             # continuous collision detection (nothing tunnels at these speeds)
