@@ -331,16 +331,6 @@ impl RobotConfig {
             non_negative(src, &format!("{p}.kd"), j.kd)?;
         }
         for leg in &self.legs {
-            for j in 1..=4 {
-                let name = format!("{leg}_joint{j}");
-                if !self.joints.contains_key(&name) {
-                    return Err(Error::config(
-                        src,
-                        format!("joints.{name}"),
-                        "missing: every leg needs joint1..joint4",
-                    ));
-                }
-            }
             let Some(t) = self.tracks.get(leg) else {
                 return Err(Error::config(
                     src,

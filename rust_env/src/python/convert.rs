@@ -10,6 +10,12 @@ use crate::{Error, State};
 
 use super::errors::{to_py_err, ErrorKind};
 
+/// An (n, 3) float64 array from n rows of 3.
+fn rows3<'py>(py: Python<'py>, rows: &[[f64; 3]]) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    PyArray1::from_vec(py, flat).reshape([rows.len(), 3])
+}
+
 fn arr<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
 }
@@ -51,18 +57,9 @@ pub fn state_dict<'py>(py: Python<'py>, s: &State) -> PyResult<Bound<'py, PyDict
     d.set_item("track_omega", arr(py, &s.track_omega))?;
     d.set_item("track_load_n", arr(py, &s.track_load_n))?;
     d.set_item("track_normal_n", arr(py, &s.track_normal_n))?;
-    let fr: Vec<f64> = s.track_friction_n.iter().flatten().copied().collect();
-    d.set_item(
-        "track_friction_n",
-        PyArray1::from_vec(py, fr).reshape([s.track_friction_n.len(), 3])?,
-    )?;
+    d.set_item("track_friction_n", rows3(py, &s.track_friction_n)?)?;
     d.set_item("track_contact", PyArray1::from_slice(py, &s.track_contact))?;
-    let flat: Vec<f64> = s.contact_points.iter().flatten().copied().collect();
-    let n = s.contact_points.len();
-    d.set_item(
-        "contact_points",
-        PyArray1::from_vec(py, flat).reshape([n, 3])?,
-    )?;
+    d.set_item("contact_points", rows3(py, &s.contact_points)?)?;
     d.set_item("body_pos", arr(py, &s.body_pos))?;
     d.set_item("body_quat", arr(py, &s.body_quat))?;
     d.set_item("body_linvel", arr(py, &s.body_linvel))?;
