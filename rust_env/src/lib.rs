@@ -13,6 +13,7 @@ pub mod sim;
 pub mod stability;
 pub mod terrain;
 pub mod tracks;
+pub mod trajectory;
 
 #[cfg(feature = "python")]
 pub mod python;

@@ -1,0 +1,509 @@
+//! Quintic joint trajectories (eq. 2 of the paper):
+//! θ(t) = a0 + a1 t + a2 t² + a3 t³ + a4 t⁴ + a5 t⁵,
+//! meeting position, velocity and acceleration at both ends of a duration T.
+//!
+//! A trajectory is made from its six boundary conditions and a duration
+//! ([`Quintic::new`]), or from the boundary conditions and a joint acceleration or speed
+//! limit that sets the shortest duration respecting it ([`Quintic::with_limits`]); the paper
+//! held joint accelerations constant across its climbs. [`JointTrajectory`] moves several
+//! joints together over the duration of the slowest.
+//!
+//! The peak speed and acceleration are computed exactly: the acceleration's extremes lie at
+//! the ends or at the real roots of the jerk (a quadratic); the speed's at the ends or at the
+//! roots of the acceleration (a cubic, bracketed on a fine grid and refined by bisection).
+//! A few dozen lines of polynomial algebra: no well-kept crate does this small job.
+
+use crate::error::{Error, Result};
+
+/// Position, velocity and acceleration of one joint at one instant (rad, rad/s, rad/s²).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointPoint {
+    /// θ (rad).
+    pub pos: f64,
+    /// θ̇ (rad/s).
+    pub vel: f64,
+    /// θ̈ (rad/s²).
+    pub acc: f64,
+}
+
+impl JointPoint {
+    /// A point at rest.
+    pub fn at_rest(pos: f64) -> Self {
+        JointPoint {
+            pos,
+            vel: 0.0,
+            acc: 0.0,
+        }
+    }
+
+    fn check(&self, name: &str) -> Result<()> {
+        for (v, what) in [(self.pos, "pos"), (self.vel, "vel"), (self.acc, "acc")] {
+            if !v.is_finite() {
+                return Err(Error::invalid(
+                    format!("{name}.{what}"),
+                    format!("must be finite, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Limits that set a trajectory's duration; `None` means unlimited.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointLimits {
+    /// Largest |θ̈| allowed (rad/s²).
+    pub max_acc: Option<f64>,
+    /// Largest |θ̇| allowed (rad/s).
+    pub max_vel: Option<f64>,
+}
+
+/// One joint's quintic polynomial over [0, T].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quintic {
+    /// Coefficients a0..a5 of eq. 2.
+    pub coeffs: [f64; 6],
+    /// Duration T (s).
+    pub duration_s: f64,
+}
+
+impl Quintic {
+    /// The quintic from `start` to `end` in `duration_s` seconds (> 0).
+    pub fn new(start: JointPoint, end: JointPoint, duration_s: f64) -> Result<Self> {
+        start.check("start")?;
+        end.check("end")?;
+        if !(duration_s.is_finite() && duration_s > 0.0) {
+            return Err(Error::invalid(
+                "duration_s",
+                format!("must be a finite number > 0, got {duration_s}"),
+            ));
+        }
+        let t = duration_s;
+        let (t2, t3, t4, t5) = (t * t, t * t * t, t.powi(4), t.powi(5));
+        let (p0, v0, a0) = (start.pos, start.vel, start.acc);
+        let (p1, v1, a1) = (end.pos, end.vel, end.acc);
+        // The standard closed form of the six linear boundary conditions.
+        let c3 =
+            (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * t - (3.0 * a0 - a1) * t2) / (2.0 * t3);
+        let c4 = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2)
+            / (2.0 * t4);
+        let c5 = (12.0 * (p1 - p0) - (6.0 * v1 + 6.0 * v0) * t - (a0 - a1) * t2) / (2.0 * t5);
+        Ok(Quintic {
+            coeffs: [p0, v0, a0 / 2.0, c3, c4, c5],
+            duration_s,
+        })
+    }
+
+    /// The shortest quintic from `start` to `end` whose peak |θ̈| and |θ̇| respect `limits`
+    /// (to 1e-9 relative). At least one limit must be set; a move with nothing to do (same
+    /// position, zero speeds and accelerations) takes `min_duration_s`.
+    pub fn with_limits(
+        start: JointPoint,
+        end: JointPoint,
+        limits: JointLimits,
+        min_duration_s: f64,
+    ) -> Result<Self> {
+        start.check("start")?;
+        end.check("end")?;
+        for (v, name) in [(limits.max_acc, "max_acc"), (limits.max_vel, "max_vel")] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(Error::invalid(name, format!("must be > 0, got {v}")));
+                }
+            }
+        }
+        if limits.max_acc.is_none() && limits.max_vel.is_none() {
+            return Err(Error::invalid(
+                "limits",
+                "set max_acc or max_vel to derive a duration",
+            ));
+        }
+        if !(min_duration_s.is_finite() && min_duration_s > 0.0) {
+            return Err(Error::invalid(
+                "min_duration_s",
+                format!("must be > 0, got {min_duration_s}"),
+            ));
+        }
+        // A boundary value the limit forbids can never be met.
+        if let Some(vmax) = limits.max_vel {
+            if start.vel.abs() > vmax || end.vel.abs() > vmax {
+                return Err(Error::invalid(
+                    "limits.max_vel",
+                    format!("{vmax} rad/s is below a boundary speed"),
+                ));
+            }
+        }
+        if let Some(amax) = limits.max_acc {
+            if start.acc.abs() > amax || end.acc.abs() > amax {
+                return Err(Error::invalid(
+                    "limits.max_acc",
+                    format!("{amax} rad/s² is below a boundary acceleration"),
+                ));
+            }
+        }
+        let ok = |q: &Quintic| {
+            limits
+                .max_acc
+                .is_none_or(|a| q.peak_abs_acc() <= a * (1.0 + 1e-9))
+                && limits
+                    .max_vel
+                    .is_none_or(|v| q.peak_abs_vel() <= v * (1.0 + 1e-9))
+        };
+        let mut lo = min_duration_s;
+        let first = Quintic::new(start, end, lo)?;
+        if ok(&first) {
+            return Ok(first);
+        }
+        // Grow the duration until the limits hold, then bisect the boundary.
+        let mut hi = lo * 2.0;
+        let mut best = Quintic::new(start, end, hi)?;
+        let mut grow = 0;
+        while !ok(&best) {
+            lo = hi;
+            hi *= 2.0;
+            best = Quintic::new(start, end, hi)?;
+            grow += 1;
+            if grow > 60 {
+                return Err(Error::invalid(
+                    "limits",
+                    "no duration satisfies these limits",
+                ));
+            }
+        }
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            let q = Quintic::new(start, end, mid)?;
+            if ok(&q) {
+                hi = mid;
+                best = q;
+            } else {
+                lo = mid;
+            }
+            if hi - lo <= 1e-12 * hi {
+                break;
+            }
+        }
+        Ok(best)
+    }
+
+    /// θ, θ̇, θ̈ at time `t` (s); held at the end points outside [0, T].
+    pub fn eval(&self, t: f64) -> JointPoint {
+        let t = t.clamp(0.0, self.duration_s);
+        let c = &self.coeffs;
+        let pos = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
+        let vel = c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
+        let acc = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+        JointPoint { pos, vel, acc }
+    }
+
+    fn acc_at(&self, t: f64) -> f64 {
+        let c = &self.coeffs;
+        2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]))
+    }
+
+    /// Largest |θ̈| over [0, T]: at an end or where the jerk 6a3 + 24a4 t + 60a5 t² vanishes.
+    pub fn peak_abs_acc(&self) -> f64 {
+        let c = &self.coeffs;
+        let mut peak = self
+            .acc_at(0.0)
+            .abs()
+            .max(self.acc_at(self.duration_s).abs());
+        for t in quadratic_roots(60.0 * c[5], 24.0 * c[4], 6.0 * c[3]) {
+            if t > 0.0 && t < self.duration_s {
+                peak = peak.max(self.acc_at(t).abs());
+            }
+        }
+        peak
+    }
+
+    /// Largest |θ̇| over [0, T]: at an end or where θ̈ vanishes (roots of a cubic, bracketed
+    /// on 256 intervals and bisected to machine precision).
+    pub fn peak_abs_vel(&self) -> f64 {
+        let t_end = self.duration_s;
+        let mut peak = self.eval(0.0).vel.abs().max(self.eval(t_end).vel.abs());
+        const N: usize = 256;
+        let mut t0 = 0.0;
+        let mut f0 = self.acc_at(t0);
+        for i in 1..=N {
+            let t1 = t_end * i as f64 / N as f64;
+            let f1 = self.acc_at(t1);
+            if f0 == 0.0 {
+                peak = peak.max(self.eval(t0).vel.abs());
+            } else if f0.signum() != f1.signum() {
+                let (mut a, mut b, mut fa) = (t0, t1, f0);
+                for _ in 0..100 {
+                    let m = 0.5 * (a + b);
+                    let fm = self.acc_at(m);
+                    if fm == 0.0 || (b - a) < 1e-15 * t_end {
+                        a = m;
+                        b = m;
+                        break;
+                    }
+                    if fm.signum() == fa.signum() {
+                        a = m;
+                        fa = fm;
+                    } else {
+                        b = m;
+                    }
+                }
+                peak = peak.max(self.eval(0.5 * (a + b)).vel.abs());
+            }
+            t0 = t1;
+            f0 = f1;
+        }
+        peak
+    }
+}
+
+/// Real roots of a·t² + b·t + c (a may be 0).
+fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
+    if a.abs() < 1e-300 {
+        if b.abs() < 1e-300 {
+            return Vec::new();
+        }
+        return vec![-c / b];
+    }
+    let d = b * b - 4.0 * a * c;
+    if d < 0.0 {
+        return Vec::new();
+    }
+    let s = d.sqrt();
+    // Numerically stable form.
+    let q = -0.5 * (b + b.signum() * s);
+    let mut r = vec![q / a];
+    if q != 0.0 {
+        r.push(c / q);
+    }
+    r
+}
+
+/// Several joints moved together: each its own quintic, all over one duration, the
+/// shortest that respects every joint's limits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointTrajectory {
+    /// One quintic per joint, all of the same duration.
+    pub joints: Vec<Quintic>,
+}
+
+impl JointTrajectory {
+    /// Rest-to-rest or general moves of every joint from `start` to `end` under `limits`.
+    pub fn with_limits(
+        start: &[JointPoint],
+        end: &[JointPoint],
+        limits: JointLimits,
+        min_duration_s: f64,
+    ) -> Result<Self> {
+        if start.len() != end.len() {
+            return Err(Error::invalid(
+                "end",
+                format!("expected {} joints, got {}", start.len(), end.len()),
+            ));
+        }
+        let mut duration = min_duration_s;
+        for (s, e) in start.iter().zip(end) {
+            duration =
+                duration.max(Quintic::with_limits(*s, *e, limits, min_duration_s)?.duration_s);
+        }
+        let joints = start
+            .iter()
+            .zip(end)
+            .map(|(s, e)| Quintic::new(*s, *e, duration))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(JointTrajectory { joints })
+    }
+
+    /// The common duration (s).
+    pub fn duration_s(&self) -> f64 {
+        self.joints.first().map(|q| q.duration_s).unwrap_or(0.0)
+    }
+
+    /// Every joint's position at `t`, written into `out`.
+    pub fn positions_at(&self, t: f64, out: &mut [f64]) {
+        for (o, q) in out.iter_mut().zip(&self.joints) {
+            *o = q.eval(t).pos;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_point(rng: &mut ChaCha8Rng) -> JointPoint {
+        JointPoint {
+            pos: rng.random_range(-2.0..2.0),
+            vel: rng.random_range(-1.0..1.0),
+            acc: rng.random_range(-3.0..3.0),
+        }
+    }
+
+    #[test]
+    fn six_boundary_conditions_hold() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..1000 {
+            let (s, e) = (random_point(&mut rng), random_point(&mut rng));
+            let t = rng.random_range(0.2..5.0);
+            let q = Quintic::new(s, e, t).unwrap();
+            let (a, b) = (q.eval(0.0), q.eval(t));
+            for (x, y) in [
+                (a.pos, s.pos),
+                (a.vel, s.vel),
+                (a.acc, s.acc),
+                (b.pos, e.pos),
+                (b.vel, e.vel),
+                (b.acc, e.acc),
+            ] {
+                assert!(
+                    (x - y).abs() < 1e-12 * (1.0 + y.abs()) * 10.0,
+                    "{x} vs {y} (T = {t})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_are_consistent() {
+        let q = Quintic::new(
+            JointPoint::at_rest(0.3),
+            JointPoint {
+                pos: 1.2,
+                vel: 0.4,
+                acc: -1.0,
+            },
+            1.7,
+        )
+        .unwrap();
+        let h = 1e-6;
+        for i in 1..10 {
+            let t = 0.17 * i as f64;
+            let (p0, p1) = (q.eval(t - h), q.eval(t + h));
+            assert!(((p1.pos - p0.pos) / (2.0 * h) - q.eval(t).vel).abs() < 1e-6);
+            assert!(((p1.vel - p0.vel) / (2.0 * h) - q.eval(t).acc).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn rest_to_rest_peaks_match_the_closed_form() {
+        // Rest to rest over Δ in T: peak speed 15Δ/(8T), peak acceleration 10Δ/(√3 T²).
+        let (d, t) = (1.3, 2.0);
+        let q = Quintic::new(JointPoint::at_rest(0.0), JointPoint::at_rest(d), t).unwrap();
+        assert!((q.peak_abs_vel() - 15.0 * d / (8.0 * t)).abs() < 1e-12);
+        assert!((q.peak_abs_acc() - 10.0 * d / (3f64.sqrt() * t * t)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn acceleration_limit_sets_the_shortest_duration() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..300 {
+            let s = JointPoint {
+                acc: 0.0,
+                ..random_point(&mut rng)
+            };
+            let e = JointPoint {
+                acc: 0.0,
+                ..random_point(&mut rng)
+            };
+            let amax = rng.random_range(0.5..4.0);
+            let lim = JointLimits {
+                max_acc: Some(amax),
+                max_vel: None,
+            };
+            let q = Quintic::with_limits(s, e, lim, 0.01).unwrap();
+            // Respected on a dense sample too, not only by the analytic peak.
+            let n = 2000;
+            let sampled = (0..=n)
+                .map(|i| q.eval(q.duration_s * i as f64 / n as f64).acc.abs())
+                .fold(0.0, f64::max);
+            assert!(sampled <= amax * (1.0 + 1e-9), "{sampled} > {amax}");
+            // And tight: 0.5 % shorter would break the limit (unless at the minimum duration).
+            if q.duration_s > 0.011 {
+                let shorter = Quintic::new(s, e, q.duration_s * 0.995).unwrap();
+                assert!(
+                    shorter.peak_abs_acc() > amax,
+                    "duration is not the shortest"
+                );
+            }
+        }
+        // Rest to rest: T = sqrt(10Δ/(√3 a)).
+        let lim = JointLimits {
+            max_acc: Some(2.0),
+            max_vel: None,
+        };
+        let q = Quintic::with_limits(
+            JointPoint::at_rest(0.0),
+            JointPoint::at_rest(1.0),
+            lim,
+            0.01,
+        )
+        .unwrap();
+        let expected = (10.0 / (3f64.sqrt() * 2.0)).sqrt();
+        assert!(
+            (q.duration_s - expected).abs() < 1e-9,
+            "{} vs {expected}",
+            q.duration_s
+        );
+    }
+
+    #[test]
+    fn speed_limit_sets_the_duration() {
+        let lim = JointLimits {
+            max_acc: None,
+            max_vel: Some(0.5),
+        };
+        let q = Quintic::with_limits(
+            JointPoint::at_rest(0.0),
+            JointPoint::at_rest(-2.0),
+            lim,
+            0.01,
+        )
+        .unwrap();
+        // Within the 1e-9 relative tolerance the limits are checked with.
+        assert!(
+            (q.duration_s / (15.0 * 2.0 / (8.0 * 0.5)) - 1.0).abs() < 1e-8,
+            "{}",
+            q.duration_s
+        );
+        assert!(q.peak_abs_vel() <= 0.5 * (1.0 + 1e-9));
+    }
+
+    #[test]
+    fn joints_move_together_over_the_slowest_duration() {
+        let start = [JointPoint::at_rest(0.0), JointPoint::at_rest(1.0)];
+        let end = [JointPoint::at_rest(0.2), JointPoint::at_rest(-1.0)];
+        let lim = JointLimits {
+            max_acc: Some(1.0),
+            max_vel: None,
+        };
+        let tr = JointTrajectory::with_limits(&start, &end, lim, 0.01).unwrap();
+        let slowest = Quintic::with_limits(start[1], end[1], lim, 0.01)
+            .unwrap()
+            .duration_s;
+        assert!((tr.duration_s() - slowest).abs() < 1e-12);
+        let mut out = [0.0; 2];
+        tr.positions_at(tr.duration_s(), &mut out);
+        assert!((out[0] - 0.2).abs() < 1e-12 && (out[1] + 1.0).abs() < 1e-12);
+        assert!(tr.joints.iter().all(|q| q.peak_abs_acc() <= 1.0 + 1e-9));
+    }
+
+    #[test]
+    fn bad_input_is_refused_by_name() {
+        let p = JointPoint::at_rest(0.0);
+        let e = Quintic::new(p, p, 0.0).unwrap_err();
+        assert!(e.to_string().contains("duration_s"), "{e}");
+        let e = Quintic::new(JointPoint { pos: f64::NAN, ..p }, p, 1.0).unwrap_err();
+        assert!(e.to_string().contains("start.pos"), "{e}");
+        let e = Quintic::with_limits(p, p, JointLimits::default(), 0.1).unwrap_err();
+        assert!(e.to_string().contains("limits"), "{e}");
+        let fast = JointPoint { vel: 2.0, ..p };
+        let lim = JointLimits {
+            max_acc: None,
+            max_vel: Some(1.0),
+        };
+        let e = Quintic::with_limits(fast, p, lim, 0.1).unwrap_err();
+        assert!(e.to_string().contains("max_vel"), "{e}");
+        let e = JointTrajectory::with_limits(&[p], &[p, p], lim, 0.1).unwrap_err();
+        assert!(e.to_string().contains("expected 1"), "{e}");
+    }
+}
