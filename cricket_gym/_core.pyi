@@ -145,3 +145,6 @@ class Simulation:
         """The terrain's boxes besides the floor."""
     def sim_config_yaml(self) -> str:
         """The sim config in force, as YAML text."""
+
+def _panic_for_test() -> None:
+    """Test hook: raises CricketGymError from a deliberate Rust panic."""

@@ -236,3 +236,8 @@ def test_config_dir_constant() -> None:
     assert isinstance(cg.Simulation(), _core.Simulation)
     with pytest.raises(cg.ConfigError, match="config_dir"):
         _core.Simulation()
+
+
+def test_a_rust_panic_becomes_a_python_exception() -> None:
+    with pytest.raises(cg.CricketGymError, match="internal error: deliberate test panic"):
+        cg._core._panic_for_test()

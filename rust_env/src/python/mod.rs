@@ -323,11 +323,19 @@ impl PySimulation {
 
 /// cricket-gym's simulation core: a leg-tracked quadruped (the Cricket) on stairs,
 /// simulated with rapier3d, with the paper's motor energy model.
+/// Test hook: panics inside the same guard every core call uses, so the test suite can check
+/// that a Rust panic reaches Python as `CricketGymError`, never as an abort.
+#[pyfunction]
+fn _panic_for_test(py: Python<'_>) -> PyResult<()> {
+    guarded(py, || -> crate::Result<()> { panic!("deliberate test panic") })
+}
+
 #[pymodule]
 #[pyo3(name = "_core")]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<PySimulation>()?;
+    m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     for k in ErrorKind::ALL {
         m.add(k.name(), k.type_object(py)?)?;
     }
