@@ -327,7 +327,9 @@ impl PySimulation {
 /// that a Rust panic reaches Python as `CricketGymError`, never as an abort.
 #[pyfunction]
 fn _panic_for_test(py: Python<'_>) -> PyResult<()> {
-    guarded(py, || -> crate::Result<()> { panic!("deliberate test panic") })
+    guarded(py, || -> crate::Result<()> {
+        panic!("deliberate test panic")
+    })
 }
 
 #[pymodule]
