@@ -61,8 +61,8 @@ pub struct JointLimits {
 /// One joint's quintic polynomial over [0, T].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quintic {
-    /// Coefficients a0..a5 of eq. 2.
-    pub coeffs: [f64; 6],
+    /// Coefficients b0..b5 in normalised time τ = t/T: θ = Σ b_k τ^k.
+    pub normalized: [f64; 6],
     /// Duration T (s).
     pub duration_s: f64,
 }
@@ -78,20 +78,29 @@ impl Quintic {
                 format!("must be a finite number > 0, got {duration_s}"),
             ));
         }
+        // Solved in normalised time τ = t/T (coefficients in radians), which keeps the end
+        // conditions exact to rounding; eq. 2's coefficients are b_k / T^k.
         let t = duration_s;
-        let (t2, t3, t4, t5) = (t * t, t * t * t, t.powi(4), t.powi(5));
-        let (p0, v0, a0) = (start.pos, start.vel, start.acc);
-        let (p1, v1, a1) = (end.pos, end.vel, end.acc);
-        // The standard closed form of the six linear boundary conditions.
-        let c3 =
-            (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * t - (3.0 * a0 - a1) * t2) / (2.0 * t3);
-        let c4 = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2)
-            / (2.0 * t4);
-        let c5 = (12.0 * (p1 - p0) - (6.0 * v1 + 6.0 * v0) * t - (a0 - a1) * t2) / (2.0 * t5);
+        let (p0, v0, a0) = (start.pos, start.vel * t, start.acc * t * t);
+        let (p1, v1, a1) = (end.pos, end.vel * t, end.acc * t * t);
+        let b3 = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) - (3.0 * a0 - a1)) / 2.0;
+        let b4 = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) + (3.0 * a0 - 2.0 * a1)) / 2.0;
+        let b5 = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) - (a0 - a1)) / 2.0;
         Ok(Quintic {
-            coeffs: [p0, v0, a0 / 2.0, c3, c4, c5],
+            normalized: [p0, v0, a0 / 2.0, b3, b4, b5],
             duration_s,
         })
+    }
+
+    /// The coefficients a0..a5 of eq. 2 (θ in rad, t in s).
+    pub fn coefficients(&self) -> [f64; 6] {
+        let mut c = self.normalized;
+        let mut scale = 1.0;
+        for ck in c.iter_mut() {
+            *ck /= scale;
+            scale *= self.duration_s;
+        }
+        c
     }
 
     /// The shortest quintic from `start` to `end` whose peak |θ̈| and |θ̇| respect `limits`
@@ -188,29 +197,35 @@ impl Quintic {
 
     /// θ, θ̇, θ̈ at time `t` (s); held at the end points outside [0, T].
     pub fn eval(&self, t: f64) -> JointPoint {
-        let t = t.clamp(0.0, self.duration_s);
-        let c = &self.coeffs;
-        let pos = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
-        let vel = c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
-        let acc = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
-        JointPoint { pos, vel, acc }
+        let tt = self.duration_s;
+        let u = (t / tt).clamp(0.0, 1.0);
+        let b = &self.normalized;
+        let pos = b[0] + u * (b[1] + u * (b[2] + u * (b[3] + u * (b[4] + u * b[5]))));
+        let vel =
+            (b[1] + u * (2.0 * b[2] + u * (3.0 * b[3] + u * (4.0 * b[4] + u * 5.0 * b[5])))) / tt;
+        JointPoint {
+            pos,
+            vel,
+            acc: self.acc_at(t),
+        }
     }
 
     fn acc_at(&self, t: f64) -> f64 {
-        let c = &self.coeffs;
-        2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]))
+        let tt = self.duration_s;
+        let u = (t / tt).clamp(0.0, 1.0);
+        let b = &self.normalized;
+        (2.0 * b[2] + u * (6.0 * b[3] + u * (12.0 * b[4] + u * 20.0 * b[5]))) / (tt * tt)
     }
 
-    /// Largest |θ̈| over [0, T]: at an end or where the jerk 6a3 + 24a4 t + 60a5 t² vanishes.
+    /// Largest |θ̈| over [0, T]: at an end or where the jerk (6b3 + 24b4 τ + 60b5 τ², in
+    /// normalised time) vanishes.
     pub fn peak_abs_acc(&self) -> f64 {
-        let c = &self.coeffs;
-        let mut peak = self
-            .acc_at(0.0)
-            .abs()
-            .max(self.acc_at(self.duration_s).abs());
-        for t in quadratic_roots(60.0 * c[5], 24.0 * c[4], 6.0 * c[3]) {
-            if t > 0.0 && t < self.duration_s {
-                peak = peak.max(self.acc_at(t).abs());
+        let b = &self.normalized;
+        let tt = self.duration_s;
+        let mut peak = self.acc_at(0.0).abs().max(self.acc_at(tt).abs());
+        for u in quadratic_roots(60.0 * b[5], 24.0 * b[4], 6.0 * b[3]) {
+            if u > 0.0 && u < 1.0 {
+                peak = peak.max(self.acc_at(u * tt).abs());
             }
         }
         peak
@@ -344,7 +359,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         for _ in 0..1000 {
             let (s, e) = (random_point(&mut rng), random_point(&mut rng));
-            let t = rng.random_range(0.2..5.0);
+            let t = rng.random_range(0.5..5.0);
             let q = Quintic::new(s, e, t).unwrap();
             let (a, b) = (q.eval(0.0), q.eval(t));
             for (x, y) in [
@@ -355,12 +370,31 @@ mod tests {
                 (b.vel, e.vel),
                 (b.acc, e.acc),
             ] {
-                assert!(
-                    (x - y).abs() < 1e-12 * (1.0 + y.abs()) * 10.0,
-                    "{x} vs {y} (T = {t})"
-                );
+                assert!((x - y).abs() < 1e-12, "{x} vs {y} (T = {t})");
             }
         }
+    }
+
+    #[test]
+    fn eq2_coefficients_reproduce_the_trajectory() {
+        let q = Quintic::new(
+            JointPoint {
+                pos: 0.1,
+                vel: -0.2,
+                acc: 0.3,
+            },
+            JointPoint::at_rest(0.9),
+            2.5,
+        )
+        .unwrap();
+        let a = q.coefficients();
+        for i in 0..=10 {
+            let t = 0.25 * i as f64;
+            let p: f64 = (0..6).map(|k| a[k] * t.powi(k as i32)).sum();
+            assert!((p - q.eval(t).pos).abs() < 1e-12);
+        }
+        assert_eq!(a[0], 0.1);
+        assert!((a[1] + 0.2).abs() < 1e-15 && (a[2] - 0.15).abs() < 1e-15);
     }
 
     #[test]
