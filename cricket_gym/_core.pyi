@@ -84,6 +84,7 @@ class _StateDict(TypedDict):
     track_friction_n: _FloatArray
     track_contact: _BoolArray
     contact_points: _FloatArray
+    contact_legs: npt.NDArray[np.int64]
     body_pos: _FloatArray
     body_quat: _FloatArray
     body_linvel: _FloatArray

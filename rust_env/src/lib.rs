@@ -11,6 +11,7 @@ pub mod error;
 pub mod kinematics;
 pub mod sim;
 pub mod stability;
+pub mod stance;
 pub mod terrain;
 pub mod tracks;
 pub mod trajectory;

@@ -166,6 +166,8 @@ pub struct State {
     pub track_contact: [bool; N_TRACKS],
     /// Track-terrain contact points (world, m).
     pub contact_points: Vec<[f64; 3]>,
+    /// The leg (0..4: fl, fr, rl, rr) of each entry of `contact_points`.
+    pub contact_legs: Vec<usize>,
     /// Body position (world, m).
     pub body_pos: [f64; 3],
     /// Body orientation quaternion (w, x, y, z).
@@ -1016,6 +1018,7 @@ impl Simulation {
 
         // Track-terrain contacts (support polygon) and body/link-terrain contact flags.
         s.contact_points.clear();
+        s.contact_legs.clear();
         s.track_contact = [false; N_TRACKS];
         s.body_contact = false;
         s.link_contact = false;
@@ -1055,6 +1058,7 @@ impl Simulation {
                         if p.dist <= 0.002 {
                             s.contact_points
                                 .push(v3(c1_pose.transform_point(p.local_p1)));
+                            s.contact_legs.push(leg);
                         }
                     }
                 }

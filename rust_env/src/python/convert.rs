@@ -60,6 +60,8 @@ pub fn state_dict<'py>(py: Python<'py>, s: &State) -> PyResult<Bound<'py, PyDict
     d.set_item("track_friction_n", rows3(py, &s.track_friction_n)?)?;
     d.set_item("track_contact", PyArray1::from_slice(py, &s.track_contact))?;
     d.set_item("contact_points", rows3(py, &s.contact_points)?)?;
+    let legs: Vec<i64> = s.contact_legs.iter().map(|&l| l as i64).collect();
+    d.set_item("contact_legs", PyArray1::from_vec(py, legs))?;
     d.set_item("body_pos", arr(py, &s.body_pos))?;
     d.set_item("body_quat", arr(py, &s.body_quat))?;
     d.set_item("body_linvel", arr(py, &s.body_linvel))?;
