@@ -162,3 +162,58 @@ fn track_contact_forces_balance_the_robot() {
         "belt loads {traction} N vs dp/dt {dpdt} N"
     );
 }
+
+#[test]
+fn rolling_into_a_high_step_stalls_and_the_meter_charges_for_it() {
+    use cricket_env::terrain::StairsSpec;
+    // A 3 h_t riser at x = 1.0 m. The front tracks' belts climb the riser face (the conveyor
+    // runs down the front curve), but the rear legs' knees then meet the riser and the robot
+    // stalls there, belts still driving.
+    let mut sim = sim_with(
+        JointModel::Impulse,
+        TerrainKind::Stairs(StairsSpec {
+            run_in_m: 1.0,
+            rise_ht: 3.0,
+            ..StairsSpec::default()
+        }),
+    );
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [0.2; 4], 400); // 8 s: front up the riser, rear against it
+    let s0 = sim.state().clone();
+    run(&mut sim, &q0, [0.2; 4], 100); // 2 s pushing against it
+    let s1 = sim.state().clone();
+    let moved = s1.body_pos[0] - s0.body_pos[0];
+    assert!(
+        moved.abs() < 0.02,
+        "the robot moved {moved} m against a 0.3 m riser"
+    );
+    assert!(
+        s1.body_pos[0] < 1.3,
+        "the robot got past the riser: x = {}",
+        s1.body_pos[0]
+    );
+    assert!(
+        s1.track_speed.iter().all(|&v| v > 0.15),
+        "belts {:?}",
+        s1.track_speed
+    );
+    let track_j = |s: &cricket_env::State| -> f64 {
+        s.energy
+            .track_mech_j
+            .iter()
+            .chain(&s.energy.track_heat_j)
+            .sum()
+    };
+    let spent = track_j(&s1) - track_j(&s0);
+    assert!(
+        spent > 5.0,
+        "stalled or slipping belts cost only {spent} J in 2 s"
+    );
+    // Energy per metre explodes: the same energy over almost no distance.
+    let per_m = spent / (s1.energy.distance_m - s0.energy.distance_m).max(1e-6);
+    assert!(
+        per_m > 10.0 * s0.energy.energy_per_m,
+        "{per_m} J/m against {} J/m",
+        s0.energy.energy_per_m
+    );
+}
