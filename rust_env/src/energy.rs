@@ -561,3 +561,131 @@ mod tests {
         assert!(EnergyMeter::new(vec![M; 16], vec![M; 4], [f64::NAN, 0.0]).is_err());
     }
 }
+
+/// Distance-normalised energy over a sliding time window: the E_R of the paper's mode-switch
+/// rule (Fig. 7), "the energy consumption of rolling in the current situation".
+///
+/// Feed it the cumulative energy and path distance once per control step; it keeps the
+/// samples of the last `window_s` seconds and reports ΔE/Δs over them.
+#[derive(Clone, Debug)]
+pub struct SlidingEnergyWindow {
+    window_s: f64,
+    samples: std::collections::VecDeque<(f64, f64, f64)>,
+}
+
+impl SlidingEnergyWindow {
+    /// A window of `window_s` seconds (> 0).
+    pub fn new(window_s: f64) -> crate::error::Result<Self> {
+        if !(window_s.is_finite() && window_s > 0.0) {
+            return Err(crate::error::Error::invalid(
+                "window_s",
+                format!("must be a finite number > 0, got {window_s}"),
+            ));
+        }
+        Ok(SlidingEnergyWindow {
+            window_s,
+            samples: std::collections::VecDeque::new(),
+        })
+    }
+
+    /// Forget every sample.
+    pub fn clear(&mut self) {
+        self.samples.clear();
+    }
+
+    /// Add a sample: time (s), cumulative energy (J), cumulative path distance (m).
+    pub fn push(&mut self, time_s: f64, energy_j: f64, distance_m: f64) {
+        self.samples.push_back((time_s, energy_j, distance_m));
+        // Keep one sample at or before the window's start so ΔE spans the whole window.
+        while self.samples.len() > 2 && self.samples[1].0 <= time_s - self.window_s {
+            self.samples.pop_front();
+        }
+    }
+
+    /// Whether the samples span the whole window.
+    pub fn is_full(&self) -> bool {
+        match (self.samples.front(), self.samples.back()) {
+            (Some(a), Some(b)) => b.0 - a.0 >= self.window_s - 1e-9,
+            _ => false,
+        }
+    }
+
+    /// Energy (J) spent over the window.
+    pub fn energy_j(&self) -> f64 {
+        match (self.samples.front(), self.samples.back()) {
+            (Some(a), Some(b)) => b.1 - a.1,
+            _ => 0.0,
+        }
+    }
+
+    /// Distance (m) travelled over the window.
+    pub fn distance_m(&self) -> f64 {
+        match (self.samples.front(), self.samples.back()) {
+            (Some(a), Some(b)) => b.2 - a.2,
+            _ => 0.0,
+        }
+    }
+
+    /// ΔE/Δs over the window (J/m); `f64::INFINITY` when energy was spent without moving
+    /// (a stall), NaN before two samples.
+    pub fn energy_per_m(&self) -> f64 {
+        if self.samples.len() < 2 {
+            return f64::NAN;
+        }
+        let (e, s) = (self.energy_j(), self.distance_m());
+        if s > MIN_DISTANCE_M {
+            e / s
+        } else if e > 0.0 {
+            f64::INFINITY
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+#[cfg(test)]
+mod window_tests {
+    use super::*;
+
+    #[test]
+    fn window_reports_the_recent_energy_per_metre() {
+        let mut w = SlidingEnergyWindow::new(1.0).unwrap();
+        assert!(w.energy_per_m().is_nan());
+        // 10 J/m for 2 s at 0.5 m/s, then 40 J/m.
+        let (mut e, mut s) = (0.0, 0.0);
+        for k in 0..=100 {
+            let t = k as f64 * 0.02;
+            w.push(t, e, s);
+            e += 10.0 * 0.5 * 0.02;
+            s += 0.5 * 0.02;
+        }
+        assert!(w.is_full());
+        assert!(
+            (w.energy_per_m() - 10.0).abs() < 1e-9,
+            "{}",
+            w.energy_per_m()
+        );
+        assert!((w.distance_m() - 0.5).abs() < 1e-9);
+        for k in 101..=200 {
+            let t = k as f64 * 0.02;
+            e += 40.0 * 0.5 * 0.02;
+            s += 0.5 * 0.02;
+            w.push(t, e, s);
+        }
+        // The last second is all at the new rate.
+        assert!(
+            (w.energy_per_m() - 40.0).abs() < 1e-9,
+            "{}",
+            w.energy_per_m()
+        );
+        // A stall: energy without distance.
+        for k in 201..=260 {
+            e += 1.0;
+            w.push(k as f64 * 0.02, e, s);
+        }
+        assert_eq!(w.energy_per_m(), f64::INFINITY);
+        w.clear();
+        assert!(!w.is_full());
+        assert!(SlidingEnergyWindow::new(0.0).is_err());
+    }
+}
