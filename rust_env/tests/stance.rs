@@ -96,3 +96,61 @@ fn a_leg_lifts_after_the_body_shifts_the_com_away_from_it() {
         );
     }
 }
+
+#[test]
+fn movement_loops_walk_the_robot_forward_on_flat_ground() {
+    // The paper's Phase 2 on flat ground: body backward, front legs forward one loop (right
+    // then left); body forward, rear legs forward one loop (left then right); repeat.
+    let (stride, shift, lift) = (0.06, 0.07, 0.10);
+    let mut sim = walking_sim();
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [0.0; 4], 25);
+    let x0 = sim.state().body_pos[0];
+    let mut r = MoveRunner::new(&mut sim, 2.0);
+    let swing = |r: &mut MoveRunner, leg: usize| {
+        let s = r.stance();
+        r.move_to(&s.leg_moved(leg, Vector3::new(0.0, 0.0, lift)), 0.1)
+            .unwrap();
+        let s = r.stance();
+        r.move_to(&s.leg_moved(leg, Vector3::new(stride, 0.0, 0.0)), 0.1)
+            .unwrap();
+        let s = r.stance();
+        let st = r
+            .move_to(&s.leg_moved(leg, Vector3::new(0.0, 0.0, -lift)), 0.3)
+            .unwrap();
+        assert!(st.track_contact[leg], "leg {leg} did not land");
+        assert!(!st.body_contact && !st.link_contact);
+    };
+    let cycles = 2;
+    for _ in 0..cycles {
+        let s = r.stance();
+        r.move_to(&s.body_moved(Vector3::new(-shift, 0.0, 0.0)), 0.2)
+            .unwrap();
+        swing(&mut r, 1); // front right first
+        swing(&mut r, 0); // then front left
+        let s = r.stance();
+        r.move_to(
+            &s.body_moved(Vector3::new(2.0 * shift + stride, 0.0, 0.0)),
+            0.2,
+        )
+        .unwrap();
+        swing(&mut r, 2); // rear left first
+        swing(&mut r, 3); // then rear right
+        let s = r.stance();
+        r.move_to(&s.body_moved(Vector3::new(-shift, 0.0, 0.0)), 0.2)
+            .unwrap();
+    }
+    let st = r.sim.state().clone();
+    let advanced = st.body_pos[0] - x0;
+    let expected = cycles as f64 * stride;
+    assert!(
+        (advanced - expected).abs() < 0.3 * expected,
+        "walked {advanced} m, expected about {expected} m"
+    );
+    assert!(
+        r.min_margin_m > 0.0,
+        "the stability margin went to {}",
+        r.min_margin_m
+    );
+    assert!(st.energy.total_j > 0.0 && st.energy.energy_per_m.is_finite());
+}
