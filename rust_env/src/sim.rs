@@ -439,7 +439,7 @@ impl Simulation {
             ..State::default()
         };
         // A zero-length read of the initial configuration (no time passes, no forces yet).
-        self.read_state(0.0, 0.0, 0.0, 0.0, 0.0)?;
+        self.read_state(0.0, 0.0, 0.0, 0.0, 0.0);
         Ok(&self.state)
     }
 
@@ -895,7 +895,7 @@ impl Simulation {
             self.state.track_friction_n[i] = f.friction_n.map(|v| v / n);
         }
         self.state.steps += 1;
-        self.read_state(e_step, e_mech, e_heat, max_pen, max_sep)?;
+        self.read_state(e_step, e_mech, e_heat, max_pen, max_sep);
         Ok(&self.state)
     }
 
@@ -970,14 +970,7 @@ impl Simulation {
         None
     }
 
-    fn read_state(
-        &mut self,
-        e_step: f64,
-        e_mech: f64,
-        e_heat: f64,
-        max_pen: f64,
-        max_sep: f64,
-    ) -> Result<()> {
+    fn read_state(&mut self, e_step: f64, e_mech: f64, e_heat: f64, max_pen: f64, max_sep: f64) {
         let mut s = std::mem::take(&mut self.state);
         s.time_s = self.meter.elapsed_s();
         for k in 0..N_JOINTS {
@@ -1112,7 +1105,6 @@ impl Simulation {
         e.step_mech_j = e_mech;
         e.step_heat_j = e_heat;
         self.state = s;
-        Ok(())
     }
 }
 
