@@ -8,6 +8,7 @@
 pub mod config;
 pub mod energy;
 pub mod error;
+pub mod gait;
 pub mod kinematics;
 pub mod sim;
 pub mod stability;

@@ -2,6 +2,7 @@
 //! lifts after the body has moved the COM away from it (the gait's movement-loop primitive).
 mod common;
 use common::*;
+use cricket_env::gait::{Gait, GaitParams};
 use cricket_env::stance::{margin_without_leg, MoveRunner};
 use cricket_env::Simulation;
 use nalgebra::Vector3;
@@ -9,7 +10,7 @@ use nalgebra::Vector3;
 /// A crouched walking posture (knees bent, tracks level): room for the legs to reach.
 fn walking_sim() -> Simulation {
     let mut robot = robot_config();
-    robot.initial_posture_fl = [0.0, 2.0, -1.6, -0.4];
+    robot.initial_posture_fl = gait_params().walking_posture_fl;
     Simulation::new(robot, sim_config()).unwrap()
 }
 
@@ -97,52 +98,33 @@ fn a_leg_lifts_after_the_body_shifts_the_com_away_from_it() {
     }
 }
 
+fn gait_params() -> GaitParams {
+    GaitParams::from_file(format!("{CONFIG_DIR}/gait/climb.yaml")).unwrap()
+}
+
 #[test]
 fn movement_loops_walk_the_robot_forward_on_flat_ground() {
     // The paper's Phase 2 on flat ground: body backward, front legs forward one loop (right
     // then left); body forward, rear legs forward one loop (left then right); repeat.
-    let (stride, shift, lift) = (0.06, 0.07, 0.10);
+    let params = gait_params();
     let mut sim = walking_sim();
     let q0 = sim.state().q_target;
     run(&mut sim, &q0, [0.0; 4], 25);
     let x0 = sim.state().body_pos[0];
-    let mut r = MoveRunner::new(&mut sim, 2.0);
-    let swing = |r: &mut MoveRunner, leg: usize| {
-        let s = r.stance();
-        r.move_to(&s.leg_moved(leg, Vector3::new(0.0, 0.0, lift)), 0.1)
-            .unwrap();
-        let s = r.stance();
-        r.move_to(&s.leg_moved(leg, Vector3::new(stride, 0.0, 0.0)), 0.1)
-            .unwrap();
-        let s = r.stance();
-        let st = r
-            .move_to(&s.leg_moved(leg, Vector3::new(0.0, 0.0, -lift)), 0.3)
-            .unwrap();
-        assert!(st.track_contact[leg], "leg {leg} did not land");
-        assert!(!st.body_contact && !st.link_contact);
+    let mut r = MoveRunner::new(&mut sim, params.max_joint_acc_rad_s2);
+    let gait = Gait {
+        params: params.clone(),
     };
     let cycles = 2;
     for _ in 0..cycles {
-        let s = r.stance();
-        r.move_to(&s.body_moved(Vector3::new(-shift, 0.0, 0.0)), 0.2)
-            .unwrap();
-        swing(&mut r, 1); // front right first
-        swing(&mut r, 0); // then front left
-        let s = r.stance();
-        r.move_to(
-            &s.body_moved(Vector3::new(2.0 * shift + stride, 0.0, 0.0)),
-            0.2,
-        )
-        .unwrap();
-        swing(&mut r, 2); // rear left first
-        swing(&mut r, 3); // then rear right
-        let s = r.stance();
-        r.move_to(&s.body_moved(Vector3::new(-shift, 0.0, 0.0)), 0.2)
-            .unwrap();
+        gait.walk_cycle(&mut r).unwrap();
+        let st = r.sim.state();
+        assert!(st.track_contact.iter().all(|&c| c), "a leg did not land");
+        assert!(!st.body_contact && !st.link_contact);
     }
     let st = r.sim.state().clone();
     let advanced = st.body_pos[0] - x0;
-    let expected = cycles as f64 * stride;
+    let expected = cycles as f64 * params.stride_m;
     assert!(
         (advanced - expected).abs() < 0.3 * expected,
         "walked {advanced} m, expected about {expected} m"
@@ -153,4 +135,29 @@ fn movement_loops_walk_the_robot_forward_on_flat_ground() {
         r.min_margin_m
     );
     assert!(st.energy.total_j > 0.0 && st.energy.energy_per_m.is_finite());
+}
+
+#[test]
+fn a_lift_without_enough_margin_is_refused() {
+    let mut params = gait_params();
+    params.body_shift_m = 0.001; // no real shift: the COM stays near the diagonal
+    params.min_stability_margin_m = 0.2;
+    let mut sim = walking_sim();
+    let q0 = sim.state().q_target;
+    run(&mut sim, &q0, [0.0; 4], 25);
+    let mut r = MoveRunner::new(&mut sim, params.max_joint_acc_rad_s2);
+    let e = Gait { params }.walk_cycle(&mut r).unwrap_err();
+    assert!(e.to_string().contains("refusing to lift leg 1"), "{e}");
+    // Nothing was lifted: all four tracks still down.
+    assert!(r.sim.state().track_contact.iter().all(|&c| c));
+}
+
+#[test]
+fn gait_config_errors_name_the_field() {
+    let text = std::fs::read_to_string(format!("{CONFIG_DIR}/gait/climb.yaml")).unwrap();
+    let e = GaitParams::from_yaml(&format!("{text}\nstride: 0.1\n"), "g").unwrap_err();
+    assert!(e.to_string().contains("stride"), "{e}");
+    let e =
+        GaitParams::from_yaml(&text.replace("stride_m: 0.06", "stride_m: -0.06"), "g").unwrap_err();
+    assert!(e.to_string().contains("stride_m"), "{e}");
 }

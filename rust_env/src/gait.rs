@@ -1,0 +1,138 @@
+//! The scripted gait's movement loops (Section III, Figs. 3-4), on top of [`crate::stance`].
+//!
+//! A front-leg movement loop moves the front right leg, then the front left, forward by one
+//! stride; a rear-leg loop the rear left, then the rear right. Before the front legs move the
+//! body shifts backward, before the rear legs it shifts forward, so that the centre of mass
+//! keeps a stability margin over the three legs that stay down; a lift whose margin would be
+//! below the configured minimum is refused with an error, not executed. Parameters live in
+//! `configs/gait/climb.yaml`. The climbing phases (onto a step and up it) are the next piece
+//! of work; these loops are their Phase 2 on flat ground.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::config::parse_yaml;
+use crate::error::{Error, Result};
+use crate::stance::{margin_without_leg, MoveRunner};
+
+/// Gait parameters (`configs/gait/climb.yaml`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaitParams {
+    /// Forward move of a leg in one loop (m).
+    pub stride_m: f64,
+    /// Lift height of a swinging leg (m).
+    pub clearance_m: f64,
+    /// Body shift before the front/rear legs move (m).
+    pub body_shift_m: f64,
+    /// Joint acceleration limit of every move (rad/s²).
+    pub max_joint_acc_rad_s2: f64,
+    /// Smallest three-leg stability margin that allows a lift (m).
+    pub min_stability_margin_m: f64,
+    /// Hold after each move (s).
+    pub settle_s: f64,
+    /// Front-left walking posture (rad); the other legs mirror it.
+    pub walking_posture_fl: [f64; 4],
+}
+
+impl GaitParams {
+    /// Load and validate a gait YAML file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_yaml(&text, &path.display().to_string())
+    }
+
+    /// Parse and validate gait YAML text.
+    pub fn from_yaml(text: &str, source_name: &str) -> Result<Self> {
+        let p: GaitParams = parse_yaml(text, source_name)?;
+        let bad = |field: &str, v: f64, what: &str| {
+            Err(Error::config(
+                source_name,
+                field,
+                format!("must be {what}, got {v}"),
+            ))
+        };
+        for (field, v, lo, hi) in [
+            ("stride_m", p.stride_m, 0.0, 0.3),
+            ("clearance_m", p.clearance_m, 0.0, 0.5),
+            ("body_shift_m", p.body_shift_m, 0.0, 0.2),
+            ("max_joint_acc_rad_s2", p.max_joint_acc_rad_s2, 0.0, 100.0),
+            ("settle_s", p.settle_s, -1e-12, 10.0),
+        ] {
+            if !(v.is_finite() && v > lo && v <= hi) {
+                return bad(field, v, &format!("in ({lo}, {hi}]"));
+            }
+        }
+        if !p.min_stability_margin_m.is_finite() || p.min_stability_margin_m < 0.0 {
+            return bad("min_stability_margin_m", p.min_stability_margin_m, ">= 0");
+        }
+        if p.walking_posture_fl.iter().any(|q| !q.is_finite()) {
+            return Err(Error::config(
+                source_name,
+                "walking_posture_fl",
+                "must be 4 finite angles",
+            ));
+        }
+        Ok(p)
+    }
+}
+
+/// Runs movement loops with a [`MoveRunner`].
+pub struct Gait {
+    /// The parameters.
+    pub params: GaitParams,
+}
+
+impl Gait {
+    /// Swing one leg forward by a stride: lift, move forward, put down.
+    fn swing(&self, r: &mut MoveRunner, leg: usize) -> Result<()> {
+        let margin = margin_without_leg(r.sim.state(), leg);
+        if margin < self.params.min_stability_margin_m {
+            return Err(Error::invalid(
+                "gait",
+                format!(
+                    "refusing to lift leg {leg}: the other legs' stability margin would be \
+                     {margin:.4} m, below the minimum {:.4} m",
+                    self.params.min_stability_margin_m
+                ),
+            ));
+        }
+        let p = &self.params;
+        let up = Vector3::new(0.0, 0.0, p.clearance_m);
+        let s = r.stance().leg_moved(leg, up);
+        r.move_to(&s, p.settle_s)?;
+        let s = r
+            .stance()
+            .leg_moved(leg, Vector3::new(p.stride_m, 0.0, 0.0));
+        r.move_to(&s, p.settle_s)?;
+        let s = r.stance().leg_moved(leg, -up);
+        r.move_to(&s, p.settle_s)?;
+        Ok(())
+    }
+
+    fn shift_body(&self, r: &mut MoveRunner, dx: f64) -> Result<()> {
+        let s = r.stance().body_moved(Vector3::new(dx, 0.0, 0.0));
+        r.move_to(&s, self.params.settle_s)?;
+        Ok(())
+    }
+
+    /// One walking cycle on level ground: body backward, front loop (right, left); body
+    /// forward, rear loop (left, right); body back to the middle. The robot advances by one
+    /// stride.
+    pub fn walk_cycle(&self, r: &mut MoveRunner) -> Result<()> {
+        let (shift, stride) = (self.params.body_shift_m, self.params.stride_m);
+        self.shift_body(r, -shift)?;
+        self.swing(r, 1)?;
+        self.swing(r, 0)?;
+        self.shift_body(r, 2.0 * shift + stride)?;
+        self.swing(r, 2)?;
+        self.swing(r, 3)?;
+        self.shift_body(r, -shift)
+    }
+}
