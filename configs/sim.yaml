@@ -6,6 +6,7 @@ substeps: 4            # physics steps per control step: 50 Hz control
 joint_model: impulse  # impulse (fast, a few mm of joint play) | multibody (exact, ~5x slower)
 solver_iterations: 2   # rapier substeps per physics step
 pgs_iterations: 2      # rapier PGS iterations per substep: 2 keeps impulse joints within ~4 mm
+stabilization_iterations: 0  # rapier's unbiased relax pass: off is 8 % cheaper and tighter here
 ccd: false             # continuous collision detection (nothing tunnels at these speeds)
 gravity_m_s2: 9.81
 terrain: {kind: flat}   # or {kind: stairs, rise_ht: 2, n_steps: 3, ...} or {kind: course, seed: 0, spec: {...}}

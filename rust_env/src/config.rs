@@ -159,6 +159,9 @@ pub struct SimConfig {
     /// rapier's internal PGS iterations per solver iteration: cheaper than substeps, and what
     /// keeps impulse joints closed (measured: 11 mm → 3.8 mm peak separation from 1 to 2).
     pub pgs_iterations: usize,
+    /// rapier's internal stabilization (unbiased relax) iterations per substep. 0 measured
+    /// 8 % fewer instructions and less joint play than rapier's default of 1 (callgrind).
+    pub stabilization_iterations: usize,
     /// Continuous collision detection. Off by default: at the robot's speeds (a fall from a
     /// step moves about 1 cm per 5 ms step against 5 cm track radii) nothing can tunnel, and
     /// it costs about 3 % of the step (callgrind).
@@ -197,6 +200,7 @@ impl Default for SimConfig {
             joint_model: JointModel::Impulse,
             solver_iterations: 2,
             pgs_iterations: 2,
+            stabilization_iterations: 0,
             ccd: false,
             gravity_m_s2: 9.81,
             terrain: TerrainKind::Flat,
