@@ -34,8 +34,12 @@ test-rust:
 test-python: setup
 	$(PY) -m pytest -q
 
-bench:
+# The reference (Gymnasium's MuJoCo Ant-v5) runs in the same invocation: this machine's speed
+# drifts between runs, so the project's figures are read as ratios to it.
+bench: $(VENV)/.deps
+	$(PY) -m pip install --quiet "gymnasium[mujoco]>=1.0"
 	$(CARGO) run --release --example bench_report
+	$(PY) tools/bench_reference.py
 	$(CARGO) bench -p cricket_env --bench sim
 
 lint: $(VENV)/.deps

@@ -4,8 +4,8 @@
 dt_s: 0.005            # physics step (s): 200 Hz, as legged_gym
 substeps: 4            # physics steps per control step: 50 Hz control
 joint_model: impulse  # impulse (fast, a few mm of joint play) | multibody (exact, ~5x slower)
-solver_iterations: 2   # rapier substeps per physics step
-pgs_iterations: 2      # rapier PGS iterations per substep: 2 keeps impulse joints within ~4 mm
+solver_iterations: 1   # rapier substeps per physics step
+pgs_iterations: 6      # rapier PGS iterations per substep: cheaper than substeps for the same joint play
 stabilization_iterations: 0  # rapier's unbiased relax pass: off is 8 % cheaper and tighter here
 ccd: false             # continuous collision detection (nothing tunnels at these speeds)
 gravity_m_s2: 9.81
