@@ -450,8 +450,9 @@ impl Simulation {
         world.integration_parameters.dt = cfg.dt_s as Real;
         world.integration_parameters.num_solver_iterations = cfg.solver_iterations;
         world.integration_parameters.num_internal_pgs_iterations = cfg.pgs_iterations;
-        world.integration_parameters.num_internal_stabilization_iterations =
-            cfg.stabilization_iterations;
+        world
+            .integration_parameters
+            .num_internal_stabilization_iterations = cfg.stabilization_iterations;
         world.integration_parameters.friction_model = FrictionModel::Coulomb;
         if !cfg.ccd {
             // rapier's 0 substeps switches continuous collision detection off world-wide.
