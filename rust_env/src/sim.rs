@@ -508,18 +508,10 @@ impl Simulation {
             // link's inertia about the joint axis instead (exact for the joint's own motion
             // with a still parent; our URDF's inertial frames are unrotated).
             for j in &mut urdf.joints {
-                let Some(k) = self
-                    .robot_cfg
-                    .joint_names()
-                    .iter()
-                    .position(|n| *n == j.name)
-                else {
+                let Some(jc) = self.robot_cfg.joints.get(&j.name) else {
                     continue;
                 };
-                let a = self
-                    .robot_cfg
-                    .motor(&self.robot_cfg.joints[&self.robot_cfg.joint_names()[k]].motor)
-                    .armature_kg_m2;
+                let a = self.robot_cfg.motor(&jc.motor).armature_kg_m2;
                 let ax = j.axis.xyz;
                 let child = j.child.link.clone();
                 if let Some(l) = urdf.links.iter_mut().find(|l| l.name == child) {
@@ -1019,7 +1011,6 @@ impl Simulation {
         s.body_contact = false;
         s.link_contact = false;
         let tracks = self.track_colliders;
-        let robot_links: Vec<RigidBodyHandle> = self.links.iter().map(|(_, h)| *h).collect();
         for pair in self.world.narrow_phase.contact_pairs() {
             let Some(r) = pair.rigid() else { continue };
             let touching = r
@@ -1030,9 +1021,13 @@ impl Simulation {
                 continue;
             }
             let (c1, c2) = (pair.collider1, pair.collider2);
-            let parent = |c: ColliderHandle| self.world.colliders.get(c).and_then(|c| c.parent());
-            let is_robot =
-                |c: ColliderHandle| parent(c).map(|p| robot_links.contains(&p)).unwrap_or(false);
+            // Terrain colliders are attached to no body; every robot collider is.
+            let is_robot = |c: ColliderHandle| {
+                self.world
+                    .colliders
+                    .get(c)
+                    .is_some_and(|c| c.parent().is_some())
+            };
             let (robot_c, first) = if is_robot(c1) && !is_robot(c2) {
                 (c1, true)
             } else if is_robot(c2) && !is_robot(c1) {
