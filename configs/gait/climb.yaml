@@ -3,9 +3,20 @@
 # below are what walks the simulated robot on flat ground with a positive stability margin
 # at every step (rust_env/tests/stance.rs, rust_env/src/gait.rs tests).
 stride_m: 0.06               # how far a leg moves forward in one movement loop
-clearance_m: 0.10            # how high a leg lifts (the joints' compliance eats 2-4 cm of it)
+clearance_m: 0.07            # how high a leg lifts (the joints' compliance eats 2-4 cm of it)
 body_shift_m: 0.07           # forward/backward body shift before the front/rear legs move
 max_joint_acc_rad_s2: 2.0    # joint acceleration limit of every quintic move (held constant, as the paper)
 min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin is at least this
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)
+# Climbing (the phases of Fig. 4). ASSUMPTIONS as above: the paper gives no numbers.
+body_height_m: 0.21          # body-centre height above the mean support level (the walking posture's)
+body_clearance_m: 0.04       # gap kept between the body's underside and the terrain below it
+edge_margin_m: 0.05          # a planted track keeps this far from a step edge
+max_step_m: 0.35             # longest forward move of a leg in one loop (onto a step)
+press_m: 0.005               # a touching-down track is aimed this far into the surface
+max_body_shift_m: 0.25       # largest body shift from the feet's centre tried before a lift
+lift_margin_m: 0.06          # before a lift the body shifts to the minimum margin plus this (predicted)
+leveller_gain: 0.7           # fraction of the body's height/tilt error corrected after each move
+belt_hold_gain: 5.0           # planted belts are held in place: speed command -= gain x creep (1/s)
+max_span_m: 0.95            # a front leg steps only as far as keeps the stance (front tip to rear tip) this short

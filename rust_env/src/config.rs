@@ -76,6 +76,13 @@ pub struct JointConfig {
     pub kp: f64,
     /// Derivative gain (N·m·s/rad).
     pub kd: f64,
+    /// Integral gain (N·m/(rad·s)); 0 (the default) for a plain PD loop. Servo actuators hold
+    /// position under a static load; the integral term does that here.
+    #[serde(default)]
+    pub ki: f64,
+    /// Bound on the integral term's torque (N·m, anti-windup).
+    #[serde(default)]
+    pub integral_limit_nm: f64,
 }
 
 /// One track drive: the belt on a leg's last link.
@@ -333,6 +340,8 @@ impl RobotConfig {
             }
             positive(src, &format!("{p}.kp"), j.kp)?;
             non_negative(src, &format!("{p}.kd"), j.kd)?;
+            non_negative(src, &format!("{p}.ki"), j.ki)?;
+            non_negative(src, &format!("{p}.integral_limit_nm"), j.integral_limit_nm)?;
         }
         for leg in &self.legs {
             let Some(t) = self.tracks.get(leg) else {

@@ -35,6 +35,26 @@ pub struct GaitParams {
     pub settle_s: f64,
     /// Front-left walking posture (rad); the other legs mirror it.
     pub walking_posture_fl: [f64; 4],
+    /// Body-centre height above the mean support level (m).
+    pub body_height_m: f64,
+    /// Gap kept between the body's underside and the terrain below it (m).
+    pub body_clearance_m: f64,
+    /// Distance a planted track keeps from a step edge (m).
+    pub edge_margin_m: f64,
+    /// Longest forward move of a leg in one loop (m).
+    pub max_step_m: f64,
+    /// Depth a touching-down track is aimed into the surface (m).
+    pub press_m: f64,
+    /// Margin beyond the minimum aimed for when the body shifts before a lift (m).
+    pub lift_margin_m: f64,
+    /// Gain of the planted belts' position hold (1/s); see [`crate::stance::MoveRunner`].
+    pub belt_hold_gain: f64,
+    /// Longest stance allowed, front tip to rear tip along x (m).
+    pub max_span_m: f64,
+    /// Largest body shift tried to reach the minimum margin before a lift (m).
+    pub max_body_shift_m: f64,
+    /// Fraction of the body's height and tilt error corrected after each move.
+    pub leveller_gain: f64,
 }
 
 impl GaitParams {
@@ -64,6 +84,16 @@ impl GaitParams {
             ("body_shift_m", p.body_shift_m, 0.0, 0.2),
             ("max_joint_acc_rad_s2", p.max_joint_acc_rad_s2, 0.0, 100.0),
             ("settle_s", p.settle_s, -1e-12, 10.0),
+            ("body_height_m", p.body_height_m, 0.0, 0.6),
+            ("body_clearance_m", p.body_clearance_m, -1e-12, 0.3),
+            ("edge_margin_m", p.edge_margin_m, -1e-12, 0.2),
+            ("max_step_m", p.max_step_m, 0.0, 0.6),
+            ("press_m", p.press_m, -1e-12, 0.05),
+            ("max_body_shift_m", p.max_body_shift_m, 0.0, 0.3),
+            ("lift_margin_m", p.lift_margin_m, -1e-12, 0.2),
+            ("max_span_m", p.max_span_m, 0.3, 1.5),
+            ("belt_hold_gain", p.belt_hold_gain, -1e-12, 100.0),
+            ("leveller_gain", p.leveller_gain, -1e-12, 1.0),
         ] {
             if !(v.is_finite() && v > lo && v <= hi) {
                 return bad(field, v, &format!("in ({lo}, {hi}]"));

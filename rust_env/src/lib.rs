@@ -5,6 +5,7 @@
 //! stability criterion. Pure Rust; the Python bindings live in [`python`] behind the
 //! `python` feature. See `docs/design.md` for which module owns what.
 
+pub mod climb;
 pub mod config;
 pub mod energy;
 pub mod error;

@@ -211,6 +211,8 @@ struct JointInfo {
     motor: MotorModel,
     kp: f64,
     kd: f64,
+    ki: f64,
+    integral_limit_nm: f64,
 }
 
 /// The simulated robot on its terrain.
@@ -233,6 +235,8 @@ pub struct Simulation {
     meter: EnergyMeter,
     state: State,
     finished: bool,
+    /// Integral terms of the joint controllers (N·m).
+    joint_integral: [f64; N_JOINTS],
 }
 
 fn v3(v: Vector) -> [f64; 3] {
@@ -319,6 +323,7 @@ impl Simulation {
             meter,
             state: State::default(),
             finished: false,
+            joint_integral: [0.0; N_JOINTS],
         };
         sim.reset(0, None)?;
         Ok(sim)
@@ -432,6 +437,7 @@ impl Simulation {
         let p = self.world.bodies[self.body].translation();
         self.meter.reset([p.x as f64, p.y as f64]);
         self.track_forces = Default::default();
+        self.joint_integral = [0.0; N_JOINTS];
         self.finished = false;
         self.state = State {
             q_target: q0,
@@ -743,6 +749,8 @@ impl Simulation {
                     motor: self.robot_cfg.motor(&jc.motor).clone(),
                     kp: jc.kp,
                     kd: jc.kd,
+                    ki: jc.ki,
+                    integral_limit_nm: jc.integral_limit_nm,
                 }
             })
             .collect();
@@ -828,7 +836,11 @@ impl Simulation {
                 let (q, qd, sep, axis) = self.joint_state(k);
                 max_sep = max_sep.max(sep);
                 let j = &self.joints[k];
-                let cmd = j.kp * (self.state.q_target[k] - q) - j.kd * qd;
+                let err = self.state.q_target[k] - q;
+                let lim = j.integral_limit_nm;
+                self.joint_integral[k] =
+                    (self.joint_integral[k] + j.ki * err * dt).clamp(-lim, lim);
+                let cmd = j.kp * err - j.kd * qd + self.joint_integral[k];
                 let t = j.motor.clamp_torque(cmd, qd);
                 tau[k] = t;
                 qd_all[k] = qd;

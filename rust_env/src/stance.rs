@@ -106,6 +106,36 @@ pub struct MoveRunner<'a> {
     pub targets: [f64; N_JOINTS],
     /// Smallest stability margin seen over the moves (m).
     pub min_margin_m: f64,
+    /// Control steps on which the body box touched the terrain.
+    pub body_contact_steps: usize,
+    /// Gait phase label written into the trace (0 = none; the climb uses 1-3).
+    pub phase: u8,
+    /// Per-control-step record, when enabled with [`MoveRunner::with_trace`].
+    pub trace: Option<Vec<TracePoint>>,
+    /// Gain of the belt position hold (1/s): each belt is commanded its speed in
+    /// `track_speeds` minus this times how far it has crept since the runner started, so a
+    /// planted track does not creep under the horizontal loads of walking. 0 turns it off.
+    pub belt_hold_gain: f64,
+    belt_travel_m: [f64; 4],
+}
+
+/// One control step of a scripted run, for the paper's Figs. 5-6.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TracePoint {
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// Energy of the step (J), mechanical plus heat, joints plus tracks.
+    pub step_j: f64,
+    /// Its mechanical share (J).
+    pub step_mech_j: f64,
+    /// Body x (m).
+    pub x_m: f64,
+    /// Body z (m).
+    pub z_m: f64,
+    /// Stability margin (m).
+    pub margin_m: f64,
+    /// Gait phase label.
+    pub phase: u8,
 }
 
 impl<'a> MoveRunner<'a> {
@@ -119,7 +149,18 @@ impl<'a> MoveRunner<'a> {
             track_speeds: [0.0; 4],
             targets,
             min_margin_m: f64::INFINITY,
+            body_contact_steps: 0,
+            phase: 0,
+            trace: None,
+            belt_hold_gain: 0.0,
+            belt_travel_m: [0.0; 4],
         }
+    }
+
+    /// Record every control step into [`MoveRunner::trace`].
+    pub fn with_trace(mut self) -> Self {
+        self.trace = Some(Vec::new());
+        self
     }
 
     /// The stance of the targets in force.
@@ -131,6 +172,12 @@ impl<'a> MoveRunner<'a> {
     /// hold for `settle_s`. Returns the state at the end; a physics blow-up is an error.
     pub fn move_to(&mut self, stance: &Stance, settle_s: f64) -> Result<State> {
         let goal = self.legs.joint_targets(stance, &self.targets)?;
+        self.move_joints(&goal, settle_s)
+    }
+
+    /// Move the joint targets to `goal` along quintic trajectories under the acceleration
+    /// limit, then hold for `settle_s`. A physics blow-up is an error.
+    pub fn move_joints(&mut self, goal: &[f64; N_JOINTS], settle_s: f64) -> Result<State> {
         let start: Vec<JointPoint> = self
             .targets
             .iter()
@@ -142,19 +189,55 @@ impl<'a> MoveRunner<'a> {
             max_vel: None,
         };
         let traj = JointTrajectory::with_limits(&start, &end, limits, 0.05)?;
+        self.run_for(traj.duration_s() + settle_s, |t, q| traj.positions_at(t, q))?;
+        self.targets = *goal;
+        Ok(self.sim.state().clone())
+    }
+
+    /// Hold the current joint targets for `duration_s`.
+    pub fn hold(&mut self, duration_s: f64) -> Result<State> {
+        let q0 = self.targets;
+        self.run_for(duration_s, |_, q| q.copy_from_slice(&q0))?;
+        Ok(self.sim.state().clone())
+    }
+
+    /// Step for `duration_s`, asking `targets_at(t, out)` for the joint targets at time `t`
+    /// since the start; records margins, body contacts and the trace.
+    fn run_for(&mut self, duration_s: f64, targets_at: impl Fn(f64, &mut [f64])) -> Result<()> {
         let dt = self.sim.sim_config().control_period_s();
-        let n = ((traj.duration_s() + settle_s) / dt).ceil() as usize;
+        let n = (duration_s / dt).ceil() as usize;
         let mut q = self.targets;
         for k in 1..=n {
-            traj.positions_at(k as f64 * dt, &mut q);
-            let s = self.sim.step(&q, &self.track_speeds)?;
+            targets_at(k as f64 * dt, &mut q);
+            let speeds: [f64; 4] = std::array::from_fn(|i| {
+                self.track_speeds[i] - self.belt_hold_gain * self.belt_travel_m[i]
+            });
+            let s = self.sim.step(&q, &speeds)?;
+            for (travel, (v, cmd)) in self
+                .belt_travel_m
+                .iter_mut()
+                .zip(s.track_speed.iter().zip(&self.track_speeds))
+            {
+                *travel += (v - cmd) * dt;
+            }
             if let Some(t) = &s.termination {
                 return Err(blow_up(t));
             }
             self.min_margin_m = self.min_margin_m.min(s.stability_margin_m);
+            self.body_contact_steps += usize::from(s.body_contact);
+            if let Some(trace) = &mut self.trace {
+                trace.push(TracePoint {
+                    time_s: s.time_s,
+                    step_j: s.energy.step_j,
+                    step_mech_j: s.energy.step_mech_j,
+                    x_m: s.body_pos[0],
+                    z_m: s.body_pos[2],
+                    margin_m: s.stability_margin_m,
+                    phase: self.phase,
+                });
+            }
         }
-        self.targets = goal;
-        Ok(self.sim.state().clone())
+        Ok(())
     }
 }
 

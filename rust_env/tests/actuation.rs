@@ -42,7 +42,7 @@ fn horizontal_leg_torque(model: JointModel) -> (f64, f64) {
     let mut sim = Simulation::new(robot, cfg).unwrap();
     sim.pin_body(1.0);
     let q0 = sim.state().q_target;
-    run(&mut sim, &q0, [0.0; 4], 100); // 2 s to settle
+    run(&mut sim, &q0, [0.0; 4], 300); // 6 s: the PID integral term settles
     let s = sim.state().clone();
     // Gravity torque about joint 2's axis of links 2-4 (link 1's COM lies on the axis).
     let poses = sim.link_poses();
