@@ -50,22 +50,22 @@ posture_sign:
   rl: [1.0, -1.0, -1.0, -1.0]
   rr: [1.0, 1.0, 1.0, 1.0]
 joints:
-  fl_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  fl_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 600.0, integral_limit_nm: 30.0}
-  fl_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  fl_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 600.0, integral_limit_nm: 30.0}
-  fr_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  fr_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 600.0, integral_limit_nm: 30.0}
-  fr_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  fr_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 600.0, integral_limit_nm: 30.0}
-  rl_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  rl_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 600.0, integral_limit_nm: 30.0}
-  rl_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  rl_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 600.0, integral_limit_nm: 30.0}
-  rr_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  rr_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 600.0, integral_limit_nm: 30.0}
-  rr_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 600.0, integral_limit_nm: 30.0}
-  rr_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 600.0, integral_limit_nm: 30.0}
+  fl_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  fl_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 0.0, integral_limit_nm: 30.0}
+  fl_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  fl_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 0.0, integral_limit_nm: 30.0}
+  fr_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  fr_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 0.0, integral_limit_nm: 30.0}
+  fr_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  fr_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 0.0, integral_limit_nm: 30.0}
+  rl_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  rl_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 0.0, integral_limit_nm: 30.0}
+  rl_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  rl_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 0.0, integral_limit_nm: 30.0}
+  rr_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  rr_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 0.0, integral_limit_nm: 30.0}
+  rr_joint3: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
+  rr_joint4: {motor: x8_16, kp: 100.0, kd: 1.5, ki: 0.0, integral_limit_nm: 30.0}
 tracks:
   fl: {link: fl_link4, motor: x8_9_track, pulley_radius_m: 0.05, pulley_axis: [0.0, 0.0, 1.0], rolling_resistance: 0.03, viscous_n_s_per_m: 2.0, speed_kp_n_s_per_m: 500.0, belt_mass_kg: 5.0}
   fr: {link: fr_link4, motor: x8_9_track, pulley_radius_m: 0.05, pulley_axis: [0.0, 0.0, 1.0], rolling_resistance: 0.03, viscous_n_s_per_m: 2.0, speed_kp_n_s_per_m: 500.0, belt_mass_kg: 5.0}

@@ -12,14 +12,14 @@ fn main() {
         .collect();
     let mut robot = RobotConfig::from_file(format!("{dir}/robot/cricket.yaml")).unwrap();
     let g = GaitParams::from_file(format!("{dir}/gait/climb.yaml")).unwrap();
-    robot.initial_posture_fl = g.walking_posture_fl;
+    robot.initial_posture_fl = g.climb_posture_fl;
     for &rise in &args {
         let mut simc = SimConfig::from_file(format!("{dir}/sim.yaml")).unwrap();
         simc.terrain = TerrainKind::Stairs(StairsSpec {
             rise_ht: rise,
             ..Default::default()
         });
-        simc.start_xy_m = [1.0 - 0.47 - 0.05, 0.0];
+        simc.start_xy_m = [1.0 - 0.30 - 0.10, 0.0];
         let mut sim = Simulation::new(robot.clone(), simc).unwrap();
         let t = std::time::Instant::now();
         let rep = run_climb(&mut sim, &g, 20).unwrap();

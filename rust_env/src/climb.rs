@@ -38,8 +38,8 @@ use crate::stance::{MoveRunner, TracePoint};
 
 /// Half the body's length, width and height (m); `configs/robot/cricket.urdf`'s body box.
 const BODY_HALF: [f64; 3] = [0.185, 0.1425, 0.075];
-/// Track pitches tried when a flat track cannot reach (rad, magnitudes, in order).
-const PITCHES: [f64; 8] = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.25, 1.5];
+/// Offsets from the preferred track pitch tried, in order, when it cannot reach (rad).
+const PITCH_OFFSETS: [f64; 11] = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.45, 0.45, -0.6, 0.6];
 /// Smallest knee bend accepted from the inverse kinematics (rad): keeps away from the
 /// stretched-leg singularity, where the joints cannot hold the body.
 const MIN_KNEE_RAD: f64 = 0.12;
@@ -47,6 +47,10 @@ const MIN_KNEE_RAD: f64 = 0.12;
 /// planted (the body and the upper links move, the tracks stay): 8.6 kg body plus about half
 /// of the 14 kg of legs, over 22.6 kg. Used only to predict how far to shift before a lift.
 const COM_SHARE: f64 = 0.7;
+/// Largest change of a joint angle in one move (rad): keeps the IK on the seed's branch.
+const MAX_JOINT_JUMP_RAD: f64 = 1.6;
+/// How far the wrist stays outboard of the shoulder along x (m).
+const WRIST_OUTBOARD_M: f64 = -0.06;
 /// Sampling step of the height map along a footprint (m).
 const SAMPLE_M: f64 = 0.01;
 
@@ -188,39 +192,79 @@ impl<'a> Climber<'a> {
     /// Joint angles of one leg with its tip at `foot` (world) for a body at `body`: a level
     /// track if it reaches, else the least tip-down tilt that does.
     fn leg_ik(&self, leg: usize, foot: &Vector3<f64>, body: &Vector3<f64>) -> Result<[f64; 4]> {
+        let seed: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
+        self.leg_ik_from(leg, foot, body, &seed)
+    }
+
+    /// [`Climber::leg_ik`] from an explicit seed (the joint angles the move starts from).
+    fn leg_ik_from(
+        &self,
+        leg: usize,
+        foot: &Vector3<f64>,
+        body: &Vector3<f64>,
+        seed: &[f64; 4],
+    ) -> Result<[f64; 4]> {
         let (pos, rot) = self.body_cmd(body);
         let tip_b = rot.inverse() * (foot - pos);
         let k = &self.r.legs.legs[leg];
-        let seed: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
-        let mut first_err = None;
-        for &mag in &PITCHES {
+        let seed = *seed;
+        // A planted track tilts only tip down (it rests on its tip); one in the air may tilt
+        // either way.
+        let in_air = foot.z > self.r.sim.terrain().height_at(foot.x, foot.y) + self.track_r + 0.01;
+        // Why the level track (pitch 0) was rejected, for the error message.
+        let mut flat_reason = String::new();
+        for &off in &PITCH_OFFSETS {
+            let mag = (self.p.track_pitch_rad + off).clamp(0.0, 1.55);
             for sign in [1.0, -1.0] {
                 if mag == 0.0 && sign < 0.0 {
                     continue;
                 }
-                match k.ik(&tip_b, sign * mag, &seed) {
+                let reason = match k.ik(&tip_b, sign * mag, &seed) {
                     Ok(q) => {
                         let wrist = k.frames(&q)[3].translation.vector;
-                        let tip_down = mag == 0.0 || wrist.z > tip_b.z;
-                        if tip_down
-                            && q[2].abs() >= MIN_KNEE_RAD
-                            && self.track_clear(leg, &q, &pos, &rot)
+                        // Stay on the seed's branch, with the wrist not far inboard of the
+                        // shoulder along x (the walking configuration): a flip to another
+                        // branch sweeps the leg through the ground.
+                        let shoulder_x = k.base.translation.vector.x;
+                        let outboard = if is_front(leg) {
+                            wrist.x >= shoulder_x + WRIST_OUTBOARD_M
+                        } else {
+                            wrist.x <= shoulder_x - WRIST_OUTBOARD_M
+                        };
+                        if !(in_air || mag == 0.0 || wrist.z > tip_b.z) {
+                            "the track would tilt tip up".to_string()
+                        } else if !q
+                            .iter()
+                            .zip(&seed)
+                            .all(|(a, b)| (a - b).abs() <= MAX_JOINT_JUMP_RAD)
                         {
+                            format!("the solution {q:.2?} jumps branch from {seed:.2?}")
+                        } else if !outboard {
+                            "the wrist would pass inboard of the shoulder".to_string()
+                        } else if q[2].abs() < MIN_KNEE_RAD {
+                            "the knee would be nearly straight".to_string()
+                        } else if !self.track_clear(leg, &q, &pos, &rot) {
+                            "the track would dip into the terrain".to_string()
+                        } else {
                             return Ok(q);
                         }
                     }
-                    Err(e) => {
-                        first_err.get_or_insert(e);
-                    }
+                    Err(e) => e.to_string(),
+                };
+                if off == 0.0 {
+                    flat_reason = reason;
                 }
             }
         }
-        Err(first_err.unwrap_or_else(|| {
-            Error::invalid(
-                "climb",
-                format!("leg {leg}: no tip-down track pitch reaches {tip_b:?} with a bent knee"),
-            )
-        }))
+        Err(Error::invalid(
+            "climb",
+            format!(
+                "leg {}: no track pitch puts the tip at {:.3?} (body frame) in a safe pose; \
+                 preferred pitch: {flat_reason}",
+                k.name,
+                tip_b.as_slice()
+            ),
+        ))
     }
 
     fn all_targets(
@@ -248,6 +292,12 @@ impl<'a> Climber<'a> {
             let t = pos + rot * self.r.legs.legs[leg].tip_body(&ql);
             self.feet[leg].x = t.x;
             self.feet[leg].y = t.y;
+            // A track that slid off a level (over an edge) rests where it now is.
+            let h = self.r.sim.terrain().height_at(t.x, t.y);
+            let planned = self.feet[leg].z - self.track_r + self.p.press_m;
+            if (h - planned).abs() > 0.02 && (t.z - self.track_r - h).abs() < 0.03 {
+                self.feet[leg].z = h + self.track_r - self.p.press_m;
+            }
         }
         self.body.x = pos.x;
         self.body.y = pos.y;
@@ -366,14 +416,10 @@ impl<'a> Climber<'a> {
         let cx = self.centre_x();
         let y0 = self.body.y;
         let steps = (self.p.max_body_shift_m / 0.01).round() as i64;
-        let xs: Vec<f64> = if is_front(leg) {
-            (-steps..=steps)
-                .rev()
-                .map(|i| cx + i as f64 * 0.01)
-                .collect()
-        } else {
-            (-steps..=steps).map(|i| cx + i as f64 * 0.01).collect()
-        };
+        // Candidate body x, nearest the feet's centre first: the smallest shift that
+        // gives the margin (backward before a front leg lifts, forward before a rear one).
+        let mut xs: Vec<f64> = (-steps..=steps).map(|i| cx + i as f64 * 0.01).collect();
+        xs.sort_by(|a, b| (a - cx).abs().total_cmp(&(b - cx).abs()));
         let margin_at = |x: f64, dy: f64| self.predicted_margin(leg, x - self.body.x, dy);
         // The first x (forward-most for a front leg) with the aimed-for margin; failing
         // that, the x with the best margin if it reaches the minimum.
@@ -451,7 +497,7 @@ impl<'a> Climber<'a> {
                 _ => 1,
             };
             let mate = self.feet[side_mate].x;
-            let gap = 2.0 * self.track_len + 0.1;
+            let gap = self.p.min_foot_gap_m;
             if !is_front(leg) && x > mate - gap {
                 break;
             }
@@ -461,22 +507,30 @@ impl<'a> Climber<'a> {
             if is_front(leg) && x > rear_min + self.p.max_span_m {
                 break;
             }
+            if is_front(leg) && x < mate + gap {
+                continue;
+            }
             let Some(h) = self.tip_level(x, f.y) else {
                 continue;
             };
             let ceiling = self.swing_ceiling(leg, f.x, x, f.y);
             let z_air = ceiling + self.track_r + self.p.clearance_m;
             let z_touch = h + self.track_r - self.p.press_m;
-            let mut feet = self.feet;
-            feet[leg] = Vector3::new(x, f.y, z_air);
-            if self.leg_ik(leg, &feet[leg], &self.body).is_err() {
+            // The swing's three moves, each seeded by the one before.
+            let lift = Vector3::new(f.x, f.y, z_air.max(f.z + self.p.clearance_m));
+            let air = Vector3::new(x, f.y, lift.z);
+            let touch = Vector3::new(x, f.y, z_touch);
+            let reach = self.leg_ik(leg, &lift, &self.body).and_then(|q_lift| {
+                let q_air = self.leg_ik_from(leg, &air, &self.body, &q_lift)?;
+                self.leg_ik_from(leg, &touch, &self.body, &q_air)
+            });
+            if let Err(e) = reach {
+                if self.verbose && is_front(leg) {
+                    eprintln!("    foothold leg {leg} x {x:.3} on the upper level rejected: {e}");
+                }
                 continue;
             }
-            feet[leg].z = z_touch;
-            if self.leg_ik(leg, &feet[leg], &self.body).is_err() {
-                continue;
-            }
-            let up = h > cur_level + 1e-6;
+            let up = h > cur_level + 0.01;
             let score = (x - want).abs() - if up { 10.0 } else { 0.0 };
             if best.is_none_or(|b| score < b.2) {
                 best = Some((x, h, score));
@@ -487,7 +541,7 @@ impl<'a> Climber<'a> {
 
     /// Swing a leg to its next foothold: lift, forward, down. Returns whether it moved.
     fn swing(&mut self, leg: usize) -> Result<bool> {
-        let Some((x1, h)) = self.foothold(leg) else {
+        let Some((x1, _)) = self.foothold(leg) else {
             return Ok(false);
         };
         let f = self.feet[leg];
@@ -495,6 +549,14 @@ impl<'a> Climber<'a> {
             return Ok(false);
         }
         self.place_body_for(leg)?;
+        // The body moved: re-plan the foothold from where it is now.
+        let Some((x1, h)) = self.foothold(leg) else {
+            return Ok(false);
+        };
+        let f = self.feet[leg];
+        if x1 - f.x < 0.03 {
+            return Ok(false);
+        }
         let ceiling = self.swing_ceiling(leg, f.x, x1, f.y);
         let z_air = ceiling + self.track_r + self.p.clearance_m;
         let mut feet = self.feet;

@@ -35,6 +35,13 @@ pub struct GaitParams {
     pub settle_s: f64,
     /// Front-left walking posture (rad); the other legs mirror it.
     pub walking_posture_fl: [f64; 4],
+    /// Front-left posture the climb starts from (rad): tracks steep, tip down, standing on
+    /// their ends like feet; the other legs mirror it.
+    pub climb_posture_fl: [f64; 4],
+    /// Preferred tip-down pitch of a planted track while climbing (rad, magnitude).
+    pub track_pitch_rad: f64,
+    /// Smallest gap along x between a rear tip and the front tip on the same side (m).
+    pub min_foot_gap_m: f64,
     /// Body-centre height above the mean support level (m).
     pub body_height_m: f64,
     /// Gap kept between the body's underside and the terrain below it (m).
@@ -91,6 +98,8 @@ impl GaitParams {
             ("press_m", p.press_m, -1e-12, 0.05),
             ("max_body_shift_m", p.max_body_shift_m, 0.0, 0.3),
             ("lift_margin_m", p.lift_margin_m, -1e-12, 0.2),
+            ("track_pitch_rad", p.track_pitch_rad, -1e-12, 1.571),
+            ("min_foot_gap_m", p.min_foot_gap_m, -1e-12, 1.0),
             ("max_span_m", p.max_span_m, 0.3, 1.5),
             ("belt_hold_gain", p.belt_hold_gain, -1e-12, 100.0),
             ("leveller_gain", p.leveller_gain, -1e-12, 1.0),
@@ -101,6 +110,13 @@ impl GaitParams {
         }
         if !p.min_stability_margin_m.is_finite() || p.min_stability_margin_m < 0.0 {
             return bad("min_stability_margin_m", p.min_stability_margin_m, ">= 0");
+        }
+        if p.climb_posture_fl.iter().any(|q| !q.is_finite()) {
+            return Err(Error::config(
+                source_name,
+                "climb_posture_fl",
+                "must be 4 finite angles",
+            ));
         }
         if p.walking_posture_fl.iter().any(|q| !q.is_finite()) {
             return Err(Error::config(

@@ -11,6 +11,8 @@ pub mod energy;
 pub mod error;
 pub mod gait;
 pub mod kinematics;
+pub mod mode_switch;
+pub mod rolling;
 pub mod sim;
 pub mod stability;
 pub mod stance;
