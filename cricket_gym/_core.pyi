@@ -19,6 +19,8 @@ __all__ = [
     "UnreachableError",
     "UrdfError",
     "__version__",
+    "run_climb",
+    "run_roll",
 ]
 
 __version__: Final[str]
@@ -149,3 +151,124 @@ class Simulation:
 
 def _panic_for_test() -> None:
     """Test hook: raises CricketGymError from a deliberate Rust panic."""
+
+class ClimbResult(TypedDict):
+    """What :func:`run_climb` returns."""
+
+    rise_ht: float
+    rise_m: float
+    tread_m: float
+    n_steps: int
+    seed: int
+    success: bool
+    failure: str | None
+    time_s: float
+    settle_time_s: float
+    control_period_s: float
+    energy_j: float
+    energy_mech_j: float
+    energy_heat_j: float
+    distance_m: float
+    displacement_m: float
+    energy_per_m: float
+    min_stability_margin_m: float
+    body_contact_steps: int
+    cycles: int
+    phase_time_s: list[float]
+    energy: _EnergyDict
+    trace_time_s: _FloatArray
+    trace_step_j: _FloatArray
+    trace_step_mech_j: _FloatArray
+    trace_x_m: _FloatArray
+    trace_z_m: _FloatArray
+    trace_margin_m: _FloatArray
+    trace_phase: _FloatArray
+
+class RollResult(TypedDict):
+    """What :func:`run_roll` returns."""
+
+    rise_ht: float
+    rise_m: float
+    speed_m_s: float
+    seed: int
+    success: bool
+    mounted: bool
+    stalled: bool
+    met_unmountable: bool
+    failure: str | None
+    time_s: float
+    control_period_s: float
+    energy_j: float
+    energy_mech_j: float
+    energy_heat_j: float
+    distance_m: float
+    progress_m: float
+    energy_per_m: float
+    body_contact_steps: int
+    energy: _EnergyDict
+    trace_time_s: _FloatArray
+    trace_step_j: _FloatArray
+    trace_x_m: _FloatArray
+    trace_z_m: _FloatArray
+    trace_front_flipper: _BoolArray
+    trace_rear_flipper: _BoolArray
+
+def run_climb(
+    config_dir: str | os.PathLike[str],
+    rise_ht: float,
+    tread_m: float = 0.6,
+    n_steps: int = 1,
+    seed: int = 0,
+    max_cycles: int = 40,
+) -> ClimbResult:
+    """Run the scripted climbing gait (Section III, Fig. 4) on a staircase and report it.
+
+    The robot stands in the climbing posture (``gait/climb.yaml``'s ``climb_posture_fl``),
+    its body centre 0.52 m before the first riser of ``n_steps`` steps of rise ``rise_ht`` h_t and depth
+    ``tread_m`` (m), holds it for 25 control steps (the settle), then climbs for at most
+    ``max_cycles`` gait cycles (0: settle only). Configs come from ``config_dir``
+    (``robot/cricket.yaml``, ``gait/climb.yaml``, ``sim.yaml``; the terrain and start point
+    of ``sim.yaml`` are replaced). Runs with the GIL released.
+
+    A climb that stops short is not an exception: ``success`` is False and ``failure`` says
+    why. A bad argument (non-finite or non-positive ``rise_ht``/``tread_m``, ``n_steps`` < 1,
+    ``max_cycles`` outside [0, 10000]) raises :class:`InvalidInputError`, a missing
+    ``config_dir`` or bad config file :class:`ConfigError`; both are ``ValueError``
+    subclasses whose message names the argument or field.
+
+    Energies (``energy_j`` = ``energy_mech_j`` + ``energy_heat_j``, J), ``distance_m`` (the
+    body's path length) and ``energy_per_m`` (eq. 8, J/m; NaN without motion) are the energy
+    meter's totals since reset, the settle included. ``time_s``, ``phase_time_s`` (phases
+    1-3) and the trace (``trace_*``, one entry per control step; ``trace_phase`` 0-3 as
+    floats) cover the climb after the settle: ``sum(trace_step_j)`` is ``energy_j`` less the
+    settle's energy (``run_climb(..., max_cycles=0)["energy_j"]``).
+    """
+
+def run_roll(
+    config_dir: str | os.PathLike[str],
+    rise_ht: float,
+    speed_m_s: float = 0.2,
+    distance_m: float = 1.9,
+    max_time_s: float = 30.0,
+    seed: int = 0,
+) -> RollResult:
+    """Roll on the tracks (the legs as flippers to mount a step) and report it.
+
+    The robot starts in the rolling posture (``robot/cricket.yaml``'s initial posture) at
+    the origin, on flat ground when ``rise_ht`` is 0, else 1 m before a single step of rise
+    ``rise_ht`` h_t, and rolls at ``speed_m_s`` (m/s, parameters ``gait/roll.yaml``) until
+    the body has advanced ``distance_m`` (m), the roll stalls, or ``max_time_s`` (s) passes.
+    Runs with the GIL released.
+
+    A stall or time-out is not an exception: ``success`` is False, ``stalled`` tells which,
+    ``failure`` says why; ``mounted`` is whether all four tracks ended on higher ground.
+    A bad argument (negative or non-finite ``rise_ht``, zero or non-finite ``speed_m_s``,
+    ``distance_m`` <= 0 or NaN, non-positive ``max_time_s``) raises
+    :class:`InvalidInputError`, a missing ``config_dir`` :class:`ConfigError`.
+
+    ``energy_j`` (= ``energy_mech_j`` + ``energy_heat_j``) is the roll's energy,
+    ``distance_m`` the body's path length, ``energy_per_m`` their ratio (eq. 8; infinite
+    without motion), ``progress_m`` the advance along the starting heading, ``rise_m`` the
+    largest rise the controller sensed. The trace has one entry per control step of the roll:
+    ``sum(trace_step_j)`` is ``energy_j``.
+    """

@@ -10,7 +10,7 @@ min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin 
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)
 # Climbing (the phases of Fig. 4). ASSUMPTIONS as above: the paper gives no numbers.
-body_height_m: 0.395          # body-centre height above the mean support level (the walking posture's)
+body_height_m: 0.21          # body-centre height above the mean support level (the walking posture's)
 body_clearance_m: 0.04       # gap kept between the body's underside and the terrain below it
 edge_margin_m: 0.06          # a planted track keeps this far from a step edge
 max_step_m: 0.35             # longest forward move of a leg in one loop (onto a step)
@@ -19,7 +19,8 @@ max_body_shift_m: 0.25       # largest body shift from the feet's centre tried b
 lift_margin_m: 0.06          # before a lift the body shifts to the minimum margin plus this (predicted)
 leveller_gain: 0.7           # fraction of the body's height/tilt error corrected after each move
 belt_hold_gain: 5.0           # planted belts are held in place: speed command -= gain x creep (1/s)
-max_span_m: 0.80            # a front leg steps only as far as keeps the stance (front tip to rear tip) this short
-climb_posture_fl: [0.0, 2.26, -1.86, 0.80]  # tracks steep (1.2 rad, tip down), standing on their ends as feet
-track_pitch_rad: 1.2         # preferred tip-down pitch of a planted track while climbing
-min_foot_gap_m: 0.25         # a rear tip stays this far behind the front tip on its side
+max_span_m: 0.95            # a front leg steps only as far as keeps the stance (front tip to rear tip) this short
+climb_posture_fl: [0.0, 2.0, -1.6, -0.4]  # the walking posture: tracks level, standing on their whole length
+track_pitch_rad: 0.0         # preferred tip-down pitch of a planted track while climbing
+min_foot_gap_m: 0.54         # a rear tip stays this far behind the front tip on its side
+foot_y_m: 0.249               # tips land this far from the centre line (outboard of the 0.249 m leg plane, clear of the joint-1 singularity)

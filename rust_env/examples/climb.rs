@@ -19,7 +19,7 @@ fn main() {
             rise_ht: rise,
             ..Default::default()
         });
-        simc.start_xy_m = [1.0 - 0.30 - 0.10, 0.0];
+        simc.start_xy_m = [1.0 - 0.47 - 0.05, 0.0];
         let mut sim = Simulation::new(robot.clone(), simc).unwrap();
         let t = std::time::Instant::now();
         let rep = run_climb(&mut sim, &g, 20).unwrap();

@@ -420,7 +420,18 @@ impl<'a> Climber<'a> {
         // gives the margin (backward before a front leg lifts, forward before a rear one).
         let mut xs: Vec<f64> = (-steps..=steps).map(|i| cx + i as f64 * 0.01).collect();
         xs.sort_by(|a, b| (a - cx).abs().total_cmp(&(b - cx).abs()));
-        let margin_at = |x: f64, dy: f64| self.predicted_margin(leg, x - self.body.x, dy);
+        // Only body positions every planted leg can hold count.
+        let feasible = |x: f64, dy: f64| {
+            let target = Vector3::new(x, y0 + dy, self.body_z(x));
+            self.all_targets(&self.feet, &target).is_ok()
+        };
+        let margin_at = |x: f64, dy: f64| {
+            if feasible(x, dy) {
+                self.predicted_margin(leg, x - self.body.x, dy)
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
         // The first x (forward-most for a front leg) with the aimed-for margin; failing
         // that, the x with the best margin if it reaches the minimum.
         let best_x = |dy: f64| -> Option<f64> {
@@ -518,8 +529,8 @@ impl<'a> Climber<'a> {
             let z_touch = h + self.track_r - self.p.press_m;
             // The swing's three moves, each seeded by the one before.
             let lift = Vector3::new(f.x, f.y, z_air.max(f.z + self.p.clearance_m));
-            let air = Vector3::new(x, f.y, lift.z);
-            let touch = Vector3::new(x, f.y, z_touch);
+            let air = Vector3::new(x, self.foot_y(leg), lift.z);
+            let touch = Vector3::new(x, self.foot_y(leg), z_touch);
             let reach = self.leg_ik(leg, &lift, &self.body).and_then(|q_lift| {
                 let q_air = self.leg_ik_from(leg, &air, &self.body, &q_lift)?;
                 self.leg_ik_from(leg, &touch, &self.body, &q_air)
@@ -563,10 +574,18 @@ impl<'a> Climber<'a> {
         feet[leg] = Vector3::new(f.x, f.y, z_air.max(f.z + self.p.clearance_m));
         self.go(feet, self.body, false)?;
         feet[leg].x = x1;
+        feet[leg].y = self.foot_y(leg);
         self.go(feet, self.body, false)?;
         feet[leg].z = h + self.track_r - self.p.press_m;
         self.go(feet, self.body, true)?;
         Ok(true)
+    }
+
+    /// Nominal lateral position of a leg's tip (world y, m): the body's y plus or minus
+    /// `foot_y_m` (left legs are fl and rl).
+    fn foot_y(&self, leg: usize) -> f64 {
+        let side = if leg == 0 || leg == 2 { 1.0 } else { -1.0 };
+        self.body.y + side * self.p.foot_y_m
     }
 
     fn on_top(&self, leg: usize) -> bool {

@@ -40,6 +40,8 @@ pub struct GaitParams {
     pub climb_posture_fl: [f64; 4],
     /// Preferred tip-down pitch of a planted track while climbing (rad, magnitude).
     pub track_pitch_rad: f64,
+    /// Lateral distance of a planted tip from the body's centre line (m).
+    pub foot_y_m: f64,
     /// Smallest gap along x between a rear tip and the front tip on the same side (m).
     pub min_foot_gap_m: f64,
     /// Body-centre height above the mean support level (m).
@@ -100,6 +102,7 @@ impl GaitParams {
             ("lift_margin_m", p.lift_margin_m, -1e-12, 0.2),
             ("track_pitch_rad", p.track_pitch_rad, -1e-12, 1.571),
             ("min_foot_gap_m", p.min_foot_gap_m, -1e-12, 1.0),
+            ("foot_y_m", p.foot_y_m, 0.0, 0.6),
             ("max_span_m", p.max_span_m, 0.3, 1.5),
             ("belt_hold_gain", p.belt_hold_gain, -1e-12, 100.0),
             ("leveller_gain", p.leveller_gain, -1e-12, 1.0),

@@ -1,11 +1,12 @@
 //! Python bindings: the extension module `cricket_gym._core` (feature `python`).
 //!
-//! One class, [`PySimulation`] (Python `Simulation`), and the exception tree of
-//! [`errors`]. Every core call runs with the GIL released and inside `catch_unwind`, so a
+//! One class, [`PySimulation`] (Python `Simulation`), the scripted runs of [`scripted`]
+//! (`run_climb`, `run_roll`), and the exception tree of [`errors`]. Every core call runs with the GIL released and inside `catch_unwind`, so a
 //! Rust panic surfaces as `CricketGymError("internal error: ...")` instead of aborting.
 
 mod convert;
 mod errors;
+mod scripted;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
@@ -338,6 +339,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<PySimulation>()?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
+    scripted::register(m)?;
     for k in ErrorKind::ALL {
         m.add(k.name(), k.type_object(py)?)?;
     }

@@ -1,0 +1,503 @@
+"""The paper's climbing results, reproduced: tables and figures from scripted runs.
+
+:func:`run_all` runs the climbs and the rolling-versus-walking sweep (in threads: the core
+releases the GIL); :func:`write_climb_table`, :func:`plot_energy_per_step`,
+:func:`plot_power` and :func:`write_roll_vs_walk` turn the results into the files
+``cricket-gym climb`` writes. Every number in them comes from the runs; only the paper's
+climbing times (:data:`PAPER_TIME_S`) are reference values typed in from the paper.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from . import scripted
+
+if TYPE_CHECKING:
+    from ._core import ClimbResult, RollResult
+
+PAPER_TIME_S: dict[float, float] = {1.0: 36.0, 2.0: 41.0, 3.0: 41.45, 4.0: 42.0}
+"""Time to climb one step of 1-4 h_t reported by Wang & Ramirez-Serrano (AIM 2016), s."""
+
+DEFAULT_SWEEP_HT: tuple[float, ...] = tuple(0.5 * i for i in range(9))
+"""Obstacle heights of the rolling-versus-walking sweep (h_t): 0, 0.5, ..., 4."""
+
+LOWEST_WALK_HT = 0.25
+"""The walking gait needs a step to climb: at obstacle height 0 it is run on 0.25 h_t."""
+
+
+def _log(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def paper_time_s(rise_ht: float, n_steps: int) -> float | None:
+    """The paper's climbing time for one step of `rise_ht`, if it reports one."""
+    if n_steps != 1:
+        return None
+    return PAPER_TIME_S.get(float(rise_ht))
+
+
+def finite_or_none(x: float) -> float | None:
+    """`x`, or None when it is NaN or infinite (for JSON and CSV)."""
+    return x if math.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class Job:
+    """One scripted run: a climb or a roll at an obstacle height."""
+
+    kind: str  # "climb" or "roll"
+    rise_ht: float
+    tread_m: float = 0.6
+    n_steps: int = 1
+
+
+@dataclass
+class Results:
+    """What :func:`run_all` measured."""
+
+    climbs: list[ClimbResult]
+    """The requested climbs, in the order asked for."""
+    sweep_ht: list[float]
+    rolls: list[RollResult]
+    """One roll per sweep height."""
+    walks: list[ClimbResult]
+    """One single-step climb per sweep height (0 replaced by :data:`LOWEST_WALK_HT`)."""
+
+
+def walk_rise(h: float) -> float:
+    """The rise the walking gait is run on for obstacle height `h`."""
+    return LOWEST_WALK_HT if h <= 0.0 else h
+
+
+def run_all(
+    rises_ht: Sequence[float],
+    tread_m: float = 0.6,
+    n_steps: int = 1,
+    sweep_ht: Sequence[float] = DEFAULT_SWEEP_HT,
+    jobs: int | None = None,
+    config_dir: str | os.PathLike[str] | None = None,
+    log: Callable[[str], None] = _log,
+) -> Results:
+    """Run the climbs and the sweep's rolls and single-step walks, `jobs` at a time."""
+    wanted: list[Job] = [Job("climb", float(r), tread_m, n_steps) for r in rises_ht]
+    wanted += [Job("roll", float(h)) for h in sweep_ht]
+    wanted += [Job("climb", walk_rise(float(h))) for h in sweep_ht]
+    unique = list(dict.fromkeys(wanted))
+    done: dict[Job, Any] = {}
+    t_start = time.perf_counter()
+
+    def run(job: Job) -> Any:
+        t0 = time.perf_counter()
+        if job.kind == "climb":
+            r: Any = scripted.run_climb(
+                job.rise_ht, job.tread_m, job.n_steps, config_dir=config_dir
+            )
+            what = "climbed" if r["success"] else f"FAILED ({r['failure']})"
+        else:
+            r = scripted.run_roll(job.rise_ht, config_dir=config_dir)
+            what = (
+                "rolled"
+                if r["success"]
+                else ("STALLED" if r["stalled"] else f"FAILED ({r['failure']})")
+            )
+        log(
+            f"  {job.kind} {job.rise_ht:g} h_t: {what}, {r['time_s']:.1f} s simulated, "
+            f"{r['energy_j']:.0f} J, {r['energy_per_m']:.0f} J/m "
+            f"[{time.perf_counter() - t0:.1f} s wall]"
+        )
+        return r
+
+    workers = max(1, jobs if jobs is not None else (os.cpu_count() or 1))
+    log(f"cricket-gym: {len(unique)} scripted runs on {workers} thread(s)")
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for job, r in zip(unique, pool.map(run, unique), strict=True):
+            done[job] = r
+    log(f"cricket-gym: done in {time.perf_counter() - t_start:.1f} s")
+    return Results(
+        climbs=[done[Job("climb", float(r), tread_m, n_steps)] for r in rises_ht],
+        sweep_ht=[float(h) for h in sweep_ht],
+        rolls=[done[Job("roll", float(h))] for h in sweep_ht],
+        walks=[done[Job("climb", walk_rise(float(h)))] for h in sweep_ht],
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# The climbing table
+
+
+def climb_row(r: ClimbResult) -> dict[str, Any]:
+    """One climb as a flat record (the CSV row and the ``--json`` object)."""
+    paper = paper_time_s(r["rise_ht"], r["n_steps"])
+    e = r["energy_j"]
+    return {
+        "rise_ht": r["rise_ht"],
+        "rise_m": r["rise_m"],
+        "n_steps": r["n_steps"],
+        "tread_m": r["tread_m"],
+        "success": r["success"],
+        "failure": r["failure"],
+        "time_s": r["time_s"],
+        "paper_time_s": paper,
+        "time_ratio_to_paper": (
+            r["time_s"] / paper if paper is not None and r["success"] else None
+        ),
+        "energy_j": e,
+        "energy_mech_j": r["energy_mech_j"],
+        "energy_heat_j": r["energy_heat_j"],
+        "mech_share_pct": 100.0 * r["energy_mech_j"] / e if e > 0 else None,
+        "heat_share_pct": 100.0 * r["energy_heat_j"] / e if e > 0 else None,
+        "distance_m": r["distance_m"],
+        "energy_per_m": finite_or_none(r["energy_per_m"]),
+        "min_stability_margin_m": finite_or_none(r["min_stability_margin_m"]),
+        "body_contact_steps": r["body_contact_steps"],
+        "cycles": r["cycles"],
+        "phase_time_s": list(r["phase_time_s"]),
+    }
+
+
+def _fmt(x: Any, spec: str = ".1f") -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, float):
+        return "—" if not math.isfinite(x) else format(x, spec)
+    return str(x)
+
+
+def _md_escape(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def climb_table_markdown(climbs: Sequence[ClimbResult]) -> str:
+    """The climbing table in Markdown, with every failure and its reason."""
+    lines = [
+        "# Climbing a step: simulation beside the paper",
+        "",
+        "Generated by `cricket-gym climb` from the scripted gait's runs "
+        "(`cricket_gym._core.run_climb`). Energy, its shares and E/m (eq. 8: energy over the "
+        "body's path length) are the energy meter's totals, including the 0.5 s settle in "
+        "the climbing posture before the gait starts; the time is the gait's, after the "
+        "settle. The paper's times are Wang & Ramirez-Serrano (AIM 2016), one step of "
+        "1-4 h_t; the ratio is shown for successful climbs only.",
+        "",
+        "| rise (h_t) | rise (m) | steps | success | time (s) | paper (s) | time / paper "
+        "| energy (J) | E/m (J/m) | mech (%) | heat (%) | min margin (m) | body contacts "
+        "| cycles | failure |",
+        "|" + "---|" * 15,
+    ]
+    for r in climbs:
+        row = climb_row(r)
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    _fmt(row["rise_ht"], "g"),
+                    _fmt(row["rise_m"], ".3f"),
+                    str(row["n_steps"]),
+                    "yes" if row["success"] else "**NO**",
+                    _fmt(row["time_s"]),
+                    _fmt(row["paper_time_s"], "g"),
+                    _fmt(row["time_ratio_to_paper"], ".2f"),
+                    _fmt(row["energy_j"], ".0f"),
+                    _fmt(row["energy_per_m"], ".0f"),
+                    _fmt(row["mech_share_pct"]),
+                    _fmt(row["heat_share_pct"]),
+                    _fmt(row["min_stability_margin_m"], ".3f"),
+                    str(row["body_contact_steps"]),
+                    str(row["cycles"]),
+                    _md_escape(row["failure"]) if row["failure"] else "",
+                ]
+            )
+            + " |"
+        )
+    n_fail = sum(not r["success"] for r in climbs)
+    lines += ["", f"{len(climbs) - n_fail} of {len(climbs)} climbs succeeded.", ""]
+    return "\n".join(lines)
+
+
+CSV_FIELDS = [
+    "rise_ht",
+    "rise_m",
+    "n_steps",
+    "tread_m",
+    "success",
+    "time_s",
+    "paper_time_s",
+    "time_ratio_to_paper",
+    "energy_j",
+    "energy_mech_j",
+    "energy_heat_j",
+    "mech_share_pct",
+    "heat_share_pct",
+    "distance_m",
+    "energy_per_m",
+    "min_stability_margin_m",
+    "body_contact_steps",
+    "cycles",
+    "failure",
+]
+
+
+def _csv_value(x: Any) -> Any:
+    if x is None:
+        return ""
+    if isinstance(x, float) and not math.isfinite(x):
+        return "inf" if x > 0 else ("-inf" if x < 0 else "nan")
+    return x
+
+
+def write_csv(path: Path, fields: Sequence[str], rows: Iterable[dict[str, Any]]) -> None:
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(fields), extrasaction="ignore")
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: _csv_value(row.get(k)) for k in fields})
+
+
+def write_climb_table(out: Path, climbs: Sequence[ClimbResult]) -> list[Path]:
+    md, csv_path = out / "climb_table.md", out / "climb_table.csv"
+    md.write_text(climb_table_markdown(climbs))
+    write_csv(csv_path, CSV_FIELDS, (climb_row(r) for r in climbs))
+    return [md, csv_path]
+
+
+# ---------------------------------------------------------------------------------------
+# Figures
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _climb_label(r: ClimbResult) -> str:
+    status = "" if r["success"] else " (FAILED)"
+    return f"{r['rise_ht']:g} h_t{status}"
+
+
+def plot_energy_per_step(path: Path, climbs: Sequence[ClimbResult]) -> Path:
+    """Fig. 5: energy of each control step against time, one line per climb; the legend gives
+    the climb's energy E (the plotted steps' sum) and E/s (E over the climb's time)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for r in climbs:
+        t, e = r["trace_time_s"], r["trace_step_j"]
+        if len(t) == 0:
+            continue
+        total = float(np.sum(e))
+        per_s = total / r["time_s"] if r["time_s"] > 0 else float("nan")
+        ax.plot(
+            t - (t[0] - r["control_period_s"]),
+            e,
+            lw=0.8,
+            ls="-" if r["success"] else "--",
+            label=f"{_climb_label(r)}: E = {total:.0f} J, E/s = {per_s:.1f} J/s",
+        )
+    ax.set_xlabel("time since the gait started (s)")
+    ax.set_ylabel(f"energy per control step (J, {climbs[0]['control_period_s'] * 1e3:g} ms)")
+    ax.set_title("Energy per control step while climbing one step (cf. paper Fig. 5)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_power(path: Path, climbs: Sequence[ClimbResult]) -> Path:
+    """Fig. 6: power (step energy / control period) against time normalised to 0-1."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for r in climbs:
+        t, e = r["trace_time_s"], r["trace_step_j"]
+        if len(t) == 0:
+            continue
+        dt = r["control_period_s"]
+        t_rel = t - (t[0] - dt)
+        span = t_rel[-1] if t_rel[-1] > 0 else 1.0
+        ax.plot(
+            t_rel / span,
+            e / dt,
+            lw=0.8,
+            ls="-" if r["success"] else "--",
+            label=f"{_climb_label(r)}: mean {float(np.mean(e)) / dt:.0f} W, "
+            f"{r['time_s']:.1f} s",
+        )
+    ax.set_xlabel("normalised time (0: gait start, 1: end of the climb or its failure)")
+    ax.set_ylabel("power (W)")
+    ax.set_title("Power while climbing one step (cf. paper Fig. 6)")
+    ax.set_xlim(0.0, 1.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------------------------
+# Rolling against walking
+
+
+def effective_cost(r: ClimbResult | RollResult) -> float:
+    """E/m counted for the comparison: a failed run (stall, failed climb) costs infinity."""
+    return r["energy_per_m"] if r["success"] else math.inf
+
+
+def walking_cheaper_from(res: Results) -> float | None:
+    """The lowest sweep height from which on (at it and every height above it) walking is
+    cheaper than rolling, failed runs counting as infinitely expensive; None if none."""
+    best: float | None = None
+    for h, roll, walk in reversed(list(zip(res.sweep_ht, res.rolls, res.walks, strict=True))):
+        if effective_cost(walk) < effective_cost(roll):
+            best = h
+        else:
+            break
+    return best
+
+
+def _roll_status(r: RollResult) -> str:
+    if r["success"]:
+        return "ok"
+    return "stalled" if r["stalled"] else "failed"
+
+
+def roll_vs_walk_rows(res: Results) -> list[dict[str, Any]]:
+    rows = []
+    for h, roll, walk in zip(res.sweep_ht, res.rolls, res.walks, strict=True):
+        er, ew = effective_cost(roll), effective_cost(walk)
+        rows.append(
+            {
+                "obstacle_ht": h,
+                "roll_status": _roll_status(roll),
+                "roll_mounted": roll["mounted"],
+                "roll_time_s": roll["time_s"],
+                "roll_energy_j": roll["energy_j"],
+                "roll_distance_m": roll["distance_m"],
+                "roll_energy_per_m": roll["energy_per_m"],
+                "roll_effective_energy_per_m": er,
+                "walk_rise_ht": walk["rise_ht"],
+                "walk_status": "ok" if walk["success"] else "failed",
+                "walk_time_s": walk["time_s"],
+                "walk_energy_j": walk["energy_j"],
+                "walk_distance_m": walk["distance_m"],
+                "walk_energy_per_m": walk["energy_per_m"],
+                "walk_effective_energy_per_m": ew,
+                "cheaper": "walk" if ew < er else ("roll" if er < ew else "neither"),
+                "roll_failure": roll["failure"],
+                "walk_failure": walk["failure"],
+            }
+        )
+    return rows
+
+
+ROLL_VS_WALK_FIELDS = [
+    "obstacle_ht",
+    "roll_status",
+    "roll_mounted",
+    "roll_time_s",
+    "roll_energy_j",
+    "roll_distance_m",
+    "roll_energy_per_m",
+    "roll_effective_energy_per_m",
+    "walk_rise_ht",
+    "walk_status",
+    "walk_time_s",
+    "walk_energy_j",
+    "walk_distance_m",
+    "walk_energy_per_m",
+    "walk_effective_energy_per_m",
+    "cheaper",
+    "roll_failure",
+    "walk_failure",
+]
+
+
+def write_roll_vs_walk(out: Path, res: Results) -> list[Path]:
+    """``roll_vs_walk.csv`` and ``roll_vs_walk.png``: E/m of rolling (one step of each height,
+    flat at 0) and of walking over it (the climbing gait; at 0 h_t on a 0.25 h_t step)."""
+    rows = roll_vs_walk_rows(res)
+    csv_path, png = out / "roll_vs_walk.csv", out / "roll_vs_walk.png"
+    write_csv(csv_path, ROLL_VS_WALK_FIELDS, rows)
+    cross = walking_cheaper_from(res)
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    h = np.array(res.sweep_ht)
+    for prefix, label, color, xs in (
+        ("roll", "rolling (run_roll, 0.2 m/s)", "tab:blue", h),
+        ("walk", "walking (run_climb)", "tab:orange", np.array([r["walk_rise_ht"] for r in rows])),
+    ):
+        y = np.array([r[f"{prefix}_energy_per_m"] for r in rows], dtype=float)
+        ok = np.array([r[f"{prefix}_status"] == "ok" for r in rows])
+        ax.plot(xs, y, color=color, lw=1, alpha=0.5)
+        ax.plot(xs[ok], y[ok], "o", color=color, label=f"{label}: succeeded")
+        bad = ~ok & np.isfinite(y)
+        what = "stalled/failed" if prefix == "roll" else "climb failed"
+        ax.plot(
+            xs[bad],
+            y[bad],
+            "X",
+            ms=10,
+            color=color,
+            markeredgecolor="red",
+            label=f"{label}: {what} (counted as ∞)",
+        )
+    if cross is not None:
+        ax.axvline(cross, color="green", ls=":", lw=1.5)
+        ax.annotate(
+            f"walking cheaper from {cross:g} h_t on",
+            xy=(cross, 0.5),
+            xycoords=("data", "axes fraction"),
+            xytext=(5, 0),
+            textcoords="offset points",
+            color="green",
+        )
+    else:
+        ax.text(
+            0.02,
+            0.95,
+            "walking is not cheaper than rolling up to the top of the sweep",
+            transform=ax.transAxes,
+            color="green",
+        )
+    ax.set_yscale("log")
+    ax.set_xlabel("obstacle height (h_t)")
+    ax.set_ylabel("energy per metre of path, eq. 8 (J/m)")
+    ax.set_title(
+        "Rolling against walking over one step\n"
+        "(a stalled roll or failed climb counts as infinitely expensive; "
+        f"walking at 0 h_t is run on {LOWEST_WALK_HT:g} h_t)",
+        fontsize=10,
+    )
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    return [csv_path, png]
+
+
+def write_all(out: Path, res: Results) -> list[Path]:
+    """Every file of ``cricket-gym climb`` into `out` (created if missing)."""
+    out.mkdir(parents=True, exist_ok=True)
+    files = write_climb_table(out, res.climbs)
+    files.append(plot_energy_per_step(out / "fig5_energy_per_step.png", res.climbs))
+    files.append(plot_power(out / "fig6_power.png", res.climbs))
+    files += write_roll_vs_walk(out, res)
+    return files
