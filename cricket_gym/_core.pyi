@@ -152,7 +152,7 @@ class Simulation:
 def _panic_for_test() -> None:
     """Test hook: raises CricketGymError from a deliberate Rust panic."""
 
-class ClimbResult(TypedDict):
+class _ClimbResult(TypedDict):
     """What :func:`run_climb` returns."""
 
     rise_ht: float
@@ -184,7 +184,7 @@ class ClimbResult(TypedDict):
     trace_margin_m: _FloatArray
     trace_phase: _FloatArray
 
-class RollResult(TypedDict):
+class _RollResult(TypedDict):
     """What :func:`run_roll` returns."""
 
     rise_ht: float
@@ -220,13 +220,13 @@ def run_climb(
     n_steps: int = 1,
     seed: int = 0,
     max_cycles: int = 40,
-) -> ClimbResult:
+) -> _ClimbResult:
     """Run the scripted climbing gait (Section III, Fig. 4) on a staircase and report it.
 
     The robot stands in the climbing posture (``gait/climb.yaml``'s ``climb_posture_fl``),
-    its body centre 0.52 m before the first riser of ``n_steps`` steps of rise ``rise_ht`` h_t and depth
-    ``tread_m`` (m), holds it for 25 control steps (the settle), then climbs for at most
-    ``max_cycles`` gait cycles (0: settle only). Configs come from ``config_dir``
+    its body centre 0.52 m before the first riser of ``n_steps`` steps of rise ``rise_ht``
+    h_t and depth ``tread_m`` (m), holds it for 25 control steps (the settle), then climbs
+    for at most ``max_cycles`` gait cycles (0: settle only). Configs come from ``config_dir``
     (``robot/cricket.yaml``, ``gait/climb.yaml``, ``sim.yaml``; the terrain and start point
     of ``sim.yaml`` are replaced). Runs with the GIL released.
 
@@ -251,7 +251,7 @@ def run_roll(
     distance_m: float = 1.9,
     max_time_s: float = 30.0,
     seed: int = 0,
-) -> RollResult:
+) -> _RollResult:
     """Roll on the tracks (the legs as flippers to mount a step) and report it.
 
     The robot starts in the rolling posture (``robot/cricket.yaml``'s initial posture) at

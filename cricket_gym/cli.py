@@ -65,16 +65,28 @@ def _add_climb(sub: Any) -> None:
     p.add_argument(
         "--rise",
         type=_positive_float,
-        action="append",
+        action="extend",
+        nargs="+",
         metavar="R",
-        help="rise of the step in h_t (repeatable; default 1 2 3 4)",
+        help="rise of the steps in h_t, one climb each (repeatable, e.g. --rise 1 2 or "
+        "--rise 1 --rise 2; default 1 2 3 4)",
     )
     p.add_argument(
-        "--tread", type=_positive_float, default=0.6, metavar="D", help="tread depth (m)"
+        "--tread",
+        type=_positive_float,
+        default=0.6,
+        metavar="D",
+        help="tread depth (m; default 0.6)",
     )
-    p.add_argument("--steps", type=_positive_int, default=1, metavar="N", help="number of steps")
     p.add_argument(
-        "--out", type=Path, default=Path("docs/results"), metavar="DIR", help="output folder"
+        "--steps", type=_positive_int, default=1, metavar="N", help="number of steps (default 1)"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("docs/results"),
+        metavar="DIR",
+        help="output folder (default docs/results)",
     )
     p.add_argument(
         "--json",
@@ -87,8 +99,8 @@ def _add_climb(sub: Any) -> None:
         nargs="+",
         default=list(DEFAULT_SWEEP_HT),
         metavar="H",
-        help="obstacle heights (h_t) of the rolling-versus-walking comparison "
-        "(default 0 0.5 ... 4)",
+        help="obstacle heights (h_t) of the rolling-versus-walking comparison, each a single "
+        "step of 0.6 m tread whatever --tread and --steps say (default 0 0.5 ... 4)",
     )
     p.add_argument(
         "--jobs",

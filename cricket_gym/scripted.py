@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from . import CONFIG_DIR, _core
 
 if TYPE_CHECKING:  # the result types exist only in the stub
-    from ._core import ClimbResult, RollResult
+    from ._core import _ClimbResult, _RollResult
 
 __all__ = ["run_climb", "run_roll"]
 
@@ -29,7 +29,7 @@ def run_climb(
     seed: int = 0,
     max_cycles: int = 40,
     config_dir: str | os.PathLike[str] | None = None,
-) -> ClimbResult:
+) -> _ClimbResult:
     """Climb ``n_steps`` steps of rise ``rise_ht`` h_t and depth ``tread_m`` m with the
     scripted gait (:func:`cricket_gym._core.run_climb`); a failed climb returns
     ``success=False`` with its ``failure`` reason."""
@@ -43,10 +43,8 @@ def run_roll(
     max_time_s: float = 30.0,
     seed: int = 0,
     config_dir: str | os.PathLike[str] | None = None,
-) -> RollResult:
+) -> _RollResult:
     """Roll ``distance_m`` m at ``speed_m_s`` m/s on flat ground (``rise_ht`` 0) or into one
     step of ``rise_ht`` h_t (:func:`cricket_gym._core.run_roll`); a stall returns
     ``success=False, stalled=True``."""
-    return _core.run_roll(
-        _config_dir(config_dir), rise_ht, speed_m_s, distance_m, max_time_s, seed
-    )
+    return _core.run_roll(_config_dir(config_dir), rise_ht, speed_m_s, distance_m, max_time_s, seed)

@@ -49,6 +49,9 @@ posture_sign:
   fr: [1.0, -1.0, -1.0, -1.0]
   rl: [1.0, -1.0, -1.0, -1.0]
   rr: [1.0, 1.0, 1.0, 1.0]
+# ki / integral_limit_nm: an optional integral term on the joint loop (servo actuators hold position
+# under load). Off (0) by default: on all four planted legs it makes the over-constrained stance fight
+# itself (tracks slid 10-20 cm in the climbing gait), measured in issue 3's work.
 joints:
   fl_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
   fl_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 0.0, integral_limit_nm: 30.0}

@@ -91,3 +91,27 @@ fn horizontal_leg_needs_the_gravity_torque_of_its_outboard_links() {
         );
     }
 }
+
+/// The optional integral term removes the PD loop's static droop under gravity.
+#[test]
+fn integral_term_removes_the_static_droop() {
+    let droop = |ki: f64| {
+        let mut robot = robot_config();
+        robot.initial_posture_fl = [0.0, 0.0, 0.0, 0.0];
+        for j in robot.joints.values_mut() {
+            j.ki = ki;
+            j.integral_limit_nm = 30.0;
+        }
+        let mut cfg = sim_config();
+        cfg.terrain = TerrainKind::Flat;
+        let mut sim = Simulation::new(robot, cfg).unwrap();
+        sim.pin_body(1.0);
+        let q0 = sim.state().q_target;
+        run(&mut sim, &q0, [0.0; 4], 300);
+        let s = sim.state();
+        (s.q[1] - s.q_target[1]).abs()
+    };
+    let (pd, pid) = (droop(0.0), droop(600.0));
+    assert!(pd > 0.02, "PD droop {pd} rad is implausibly small");
+    assert!(pid < 0.1 * pd, "PID droop {pid} rad vs PD {pd} rad");
+}

@@ -223,6 +223,10 @@ fn config_errors_name_the_field() {
         e.to_string().contains("joints.fl_joint1") && e.to_string().contains("kq"),
         "{e}"
     );
+    // A negative integral gain names its path.
+    let bad = text.replacen("ki: 0.0", "ki: -5.0", 1);
+    let e = RobotConfig::from_yaml(&bad, "t.yaml", base.clone()).unwrap_err();
+    assert!(e.to_string().contains("joints.fl_joint1.ki"), "{e}");
     // Sim config: unknown key and impossible value.
     let e = SimConfig::from_yaml("dt: 0.01", "sim").unwrap_err();
     assert!(e.to_string().contains("dt"), "{e}");

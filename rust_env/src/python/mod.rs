@@ -1,8 +1,9 @@
 //! Python bindings: the extension module `cricket_gym._core` (feature `python`).
 //!
 //! One class, [`PySimulation`] (Python `Simulation`), the scripted runs of [`scripted`]
-//! (`run_climb`, `run_roll`), and the exception tree of [`errors`]. Every core call runs with the GIL released and inside `catch_unwind`, so a
-//! Rust panic surfaces as `CricketGymError("internal error: ...")` instead of aborting.
+//! (`run_climb`, `run_roll`), and the exception tree of [`errors`]. Every core call runs
+//! with the GIL released and inside `catch_unwind`, so a Rust panic surfaces as
+//! `CricketGymError("internal error: ...")` instead of aborting.
 
 mod convert;
 mod errors;

@@ -216,10 +216,10 @@ fn bools<'py, T>(py: Python<'py>, v: &[T], f: impl Fn(&T) -> bool) -> Bound<'py,
 /// Run the scripted climbing gait (Section III, Fig. 4) on a staircase and report it.
 ///
 /// The robot stands in the climbing posture (`gait/climb.yaml`'s `climb_posture_fl`), its
-/// body centre 0.52 m before the first riser of `n_steps` steps of rise `rise_ht` h_t and depth `tread_m`, holds
-/// it for 25 control steps (the settle), then climbs for at most `max_cycles` gait cycles
-/// (0: settle only). A climb that stops short is not an exception: `success` is False and
-/// `failure` says why. Bad arguments raise `InvalidInputError` (or `ConfigError` for
+/// body centre 0.52 m before the first riser of `n_steps` steps of rise `rise_ht` h_t and
+/// depth `tread_m`, holds it for 25 control steps (the settle), then climbs for at most
+/// `max_cycles` gait cycles (0: settle only). A climb that stops short is not an exception:
+/// `success` is False and `failure` says why. Bad arguments raise `InvalidInputError` (or `ConfigError` for
 /// `config_dir`) naming the argument.
 ///
 /// Energies (`energy_j` = `energy_mech_j` + `energy_heat_j`), `distance_m` (the body's path

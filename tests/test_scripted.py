@@ -1,0 +1,287 @@
+"""Tests of the scripted runs (run_climb, run_roll) and the ``cricket-gym climb`` command."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import cricket_gym as cg
+from cricket_gym import _core, scripted
+
+CLIMB_KEYS = {
+    "rise_ht",
+    "rise_m",
+    "success",
+    "failure",
+    "time_s",
+    "energy_j",
+    "energy_mech_j",
+    "energy_heat_j",
+    "distance_m",
+    "energy_per_m",
+    "min_stability_margin_m",
+    "body_contact_steps",
+    "cycles",
+    "phase_time_s",
+    "control_period_s",
+    "settle_time_s",
+}
+CLIMB_TRACE = [
+    "trace_time_s",
+    "trace_step_j",
+    "trace_step_mech_j",
+    "trace_x_m",
+    "trace_z_m",
+    "trace_margin_m",
+    "trace_phase",
+]
+ROLL_KEYS = {
+    "rise_ht",
+    "success",
+    "stalled",
+    "mounted",
+    "failure",
+    "time_s",
+    "energy_j",
+    "energy_mech_j",
+    "energy_heat_j",
+    "distance_m",
+    "progress_m",
+    "energy_per_m",
+}
+# Where run_climb puts the robot (rust_env/examples/climb.rs): the body centre this far before
+# the riser at x = 1 m (StairsSpec's default run-in).
+START_BEFORE_RISER_M = 0.47 + 0.05
+
+
+def check_energies(r: dict[str, Any]) -> None:
+    assert r["energy_j"] > 0.0
+    assert r["energy_j"] == pytest.approx(r["energy_mech_j"] + r["energy_heat_j"], rel=1e-9)
+    assert r["distance_m"] > 0.0
+    assert r["energy_per_m"] == pytest.approx(r["energy_j"] / r["distance_m"], rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def climb() -> dict[str, Any]:
+    return dict(scripted.run_climb(1.0))
+
+
+def test_run_climb_keys_and_energies(climb: dict[str, Any]) -> None:
+    r = climb
+    assert CLIMB_KEYS <= r.keys()
+    assert r["rise_ht"] == 1.0 and r["rise_m"] == pytest.approx(0.1, abs=1e-9)
+    assert isinstance(r["success"], bool)
+    # A failure is reported with its reason, never hidden.
+    assert (r["failure"] is None) == r["success"] or (not r["success"] and r["failure"])
+    check_energies(r)
+    n = len(r["trace_time_s"])
+    assert n > 0
+    for key in CLIMB_TRACE:
+        a = r[key]
+        assert isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (n,), key
+    dt = r["control_period_s"]
+    np.testing.assert_allclose(np.diff(r["trace_time_s"]), dt, rtol=1e-6)
+    # The trace is the climb after the settle: time_s covers exactly its steps.
+    assert r["time_s"] == pytest.approx(n * dt, rel=1e-9)
+    assert r["trace_time_s"][0] == pytest.approx(r["settle_time_s"] + dt, rel=1e-9)
+    assert len(r["phase_time_s"]) == 3 and sum(r["phase_time_s"]) <= r["time_s"] + 1e-9
+    assert set(np.unique(r["trace_phase"])) <= {0.0, 1.0, 2.0, 3.0}
+    assert np.all(r["trace_step_j"] >= 0.0)
+    assert np.all(r["trace_step_mech_j"] <= r["trace_step_j"] + 1e-12)
+    assert r["min_stability_margin_m"] == pytest.approx(r["trace_margin_m"].min())
+
+
+def test_climb_trace_sums_to_the_energy_after_the_settle(
+    climb: dict[str, Any], tmp_path: Path
+) -> None:
+    # max_cycles=0 runs the settle alone: no trace, and its energy is what the trace misses.
+    settle = scripted.run_climb(1.0, max_cycles=0)
+    assert not settle["success"] and settle["failure"]
+    assert len(settle["trace_time_s"]) == 0 and settle["time_s"] == pytest.approx(0.0)
+    assert settle["energy_j"] > 0.0
+    climbed = float(np.sum(climb["trace_step_j"]))
+    assert climbed == pytest.approx(climb["energy_j"] - settle["energy_j"], rel=1e-6)
+    assert float(np.sum(climb["trace_step_mech_j"])) == pytest.approx(
+        climb["energy_mech_j"] - settle["energy_mech_j"], rel=1e-6
+    )
+
+    # The settle measured independently: the documented setup, held for 25 control steps.
+    gait = (cg.CONFIG_DIR / "gait" / "climb.yaml").read_text()
+    m = re.search(r"^climb_posture_fl:\s*(\[[^\]]*\])", gait, re.MULTILINE)
+    assert m, "climb_posture_fl in climb.yaml"
+    posture = json.loads(m.group(1))
+    robot = (cg.CONFIG_DIR / "robot" / "cricket.yaml").read_text().splitlines()
+    urdf = (cg.CONFIG_DIR / "robot" / "cricket.urdf").resolve()
+    lines = [
+        f"urdf: {urdf}"
+        if line.startswith("urdf:")
+        else (f"initial_posture_fl: {posture}" if line.startswith("initial_posture_fl:") else line)
+        for line in robot
+    ]
+    assert f"initial_posture_fl: {posture}" in lines
+    robot_yaml = tmp_path / "cricket.yaml"
+    robot_yaml.write_text("\n".join(lines) + "\n")
+    sim = cg.Simulation(
+        robot_yaml=robot_yaml,
+        sim_config={
+            "terrain": {"kind": "stairs", "rise_ht": 1.0},
+            "start_xy_m": [1.0 - START_BEFORE_RISER_M, 0.0],
+        },
+    )
+    state = sim.reset(0)
+    q0 = state["q_target"].copy()
+    for _ in range(25):
+        state = sim.step(q0, np.zeros(4))
+    assert state["time_s"] == pytest.approx(climb["settle_time_s"])
+    assert state["energy"]["total_j"] == pytest.approx(settle["energy_j"], rel=1e-6)
+
+
+def test_run_roll_keys_and_energies() -> None:
+    r = scripted.run_roll(0.0, distance_m=0.5, max_time_s=10.0)
+    assert ROLL_KEYS <= r.keys()
+    assert r["success"] and not r["stalled"] and r["failure"] is None
+    assert r["progress_m"] >= 0.5
+    check_energies(dict(r))
+    n = len(r["trace_time_s"])
+    assert n > 0 and r["time_s"] == pytest.approx(n * r["control_period_s"], rel=1e-9)
+    for key in ("trace_time_s", "trace_step_j", "trace_x_m", "trace_z_m"):
+        assert r[key].dtype == np.float64 and r[key].shape == (n,), key
+    for key in ("trace_front_flipper", "trace_rear_flipper"):
+        assert r[key].dtype == np.bool_ and not r[key].any(), key
+    # The roll starts at the reset: the trace covers all of its energy.
+    assert float(np.sum(r["trace_step_j"])) == pytest.approx(r["energy_j"], rel=1e-6)
+    assert r["energy"]["total_j"] == pytest.approx(r["energy_j"], rel=1e-12)
+
+
+def test_a_stalled_roll_is_a_failure_not_an_exception() -> None:
+    r = scripted.run_roll(3.0, max_time_s=15.0)
+    assert r["stalled"] and not r["success"] and not r["mounted"]
+    assert "stalled" in (r["failure"] or "")
+    assert float(np.sum(r["trace_step_j"])) == pytest.approx(r["energy_j"], rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("func", "kwargs", "name"),
+    [
+        (_core.run_climb, {"rise_ht": -1.0}, "rise_ht"),
+        (_core.run_climb, {"rise_ht": math.nan}, "rise_ht"),
+        (_core.run_climb, {"rise_ht": 1.0, "n_steps": 0}, "n_steps"),
+        (_core.run_climb, {"rise_ht": 1.0, "tread_m": 0.0}, "tread_m"),
+        (_core.run_climb, {"rise_ht": 1.0, "max_cycles": -1}, "max_cycles"),
+        (_core.run_roll, {"rise_ht": -0.5}, "rise_ht"),
+        (_core.run_roll, {"rise_ht": math.inf}, "rise_ht"),
+        (_core.run_roll, {"rise_ht": 0.0, "speed_m_s": math.nan}, "speed_m_s"),
+        (_core.run_roll, {"rise_ht": 0.0, "distance_m": 0.0}, "distance_m"),
+        (_core.run_roll, {"rise_ht": 0.0, "max_time_s": -1.0}, "max_time_s"),
+    ],
+)
+def test_bad_arguments_name_the_parameter(func: Any, kwargs: dict[str, Any], name: str) -> None:
+    with pytest.raises(cg.InvalidInputError, match=f"`{name}`") as info:
+        func(cg.CONFIG_DIR, **kwargs)
+    assert isinstance(info.value, ValueError)
+
+
+@pytest.mark.parametrize("func", [_core.run_climb, _core.run_roll])
+def test_bad_config_dir(func: Any, tmp_path: Path) -> None:
+    with pytest.raises(cg.ConfigError, match="`config_dir`") as info:
+        func(tmp_path / "nowhere", 1.0)
+    assert isinstance(info.value, ValueError)
+    with pytest.raises(cg.ConfigError, match="cannot read"):
+        func(tmp_path, 1.0)  # exists, but holds no configs
+
+
+def test_runs_release_the_gil() -> None:
+    # While a climb runs in a thread, this thread keeps running: the longest pause between
+    # its loop iterations stays far below the climb's duration (with the GIL held it would
+    # be all of it).
+    done = threading.Event()
+    span: list[float] = []
+
+    def work() -> None:
+        t0 = time.perf_counter()
+        scripted.run_climb(1.0, max_cycles=1)
+        span.append(time.perf_counter() - t0)
+        done.set()
+
+    t = threading.Thread(target=work)
+    last, longest = time.perf_counter(), 0.0
+    t.start()
+    while not done.is_set():
+        now = time.perf_counter()
+        longest, last = max(longest, now - last), now
+    t.join()
+    assert span[0] > 0.05, "the climb is long enough to tell"
+    assert longest < 0.5 * span[0], (longest, span[0])
+
+
+def test_cli_climb_json_and_files(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    cmd = [sys.executable, "-m", "cricket_gym.cli", "climb", "--rise", "1", "--json"]
+    p = subprocess.run(
+        [*cmd, "--out", str(out)], check=False, capture_output=True, text=True, timeout=300
+    )
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert len(lines) == 1, p.stdout
+    row = json.loads(lines[0])
+    for key in (
+        "rise_ht",
+        "success",
+        "failure",
+        "time_s",
+        "energy_j",
+        "energy_mech_j",
+        "energy_heat_j",
+        "energy_per_m",
+        "min_stability_margin_m",
+    ):
+        assert key in row, key
+    assert row["rise_ht"] == 1.0 and isinstance(row["success"], bool)
+    assert row["energy_j"] == pytest.approx(row["energy_mech_j"] + row["energy_heat_j"])
+
+    names = [
+        "climb_table.md",
+        "climb_table.csv",
+        "fig5_energy_per_step.png",
+        "fig6_power.png",
+        "roll_vs_walk.png",
+        "roll_vs_walk.csv",
+    ]
+    for name in names:
+        f = out / name
+        assert f.is_file() and f.stat().st_size > 0, name
+        if name.endswith(".png"):
+            assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    with (out / "climb_table.csv").open() as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == 1 and table[0]["success"] == str(row["success"])
+    assert float(table[0]["energy_j"]) == pytest.approx(row["energy_j"])
+    md = (out / "climb_table.md").read_text()
+    assert ("| yes |" in md) == row["success"]
+    if not row["success"]:
+        assert "**NO**" in md and row["failure"][:40].replace("|", "\\|") in md
+    with (out / "roll_vs_walk.csv").open() as f:
+        sweep = list(csv.DictReader(f))
+    assert [float(s["obstacle_ht"]) for s in sweep] == [0.5 * i for i in range(9)]
+    assert float(sweep[0]["walk_rise_ht"]) == 0.25
+    for s in sweep:
+        if s["roll_status"] != "ok":
+            assert s["roll_effective_energy_per_m"] == "inf"
+
+    script = Path(sys.executable).parent / "cricket-gym"
+    assert script.is_file(), "the console script is installed"
+    h = subprocess.run(
+        [str(script), "climb", "--help"], check=False, capture_output=True, text=True
+    )
+    assert h.returncode == 0 and "--rise" in h.stdout
