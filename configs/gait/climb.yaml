@@ -10,17 +10,23 @@ min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin 
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)
 # Climbing (the phases of Fig. 4). ASSUMPTIONS as above: the paper gives no numbers.
-body_height_m: 0.21          # body-centre height above the mean support level (the walking posture's)
+body_height_m: 0.24          # body-centre height above the mean support level (3 cm above the walking posture: room for a front leg to fold over a riser)
 body_clearance_m: 0.04       # gap kept between the body's underside and the terrain below it
-edge_margin_m: 0.06          # a planted track keeps this far from a step edge
-max_step_m: 0.35             # longest forward move of a leg in one loop (onto a step)
+edge_margin_m: 0.0           # a planted track keeps this far (beyond its capsule radius) from the far edge of its level
+max_step_m: 0.45             # longest forward move of a leg in one loop (onto a step)
 press_m: 0.005               # a touching-down track is aimed this far into the surface
 max_body_shift_m: 0.25       # largest body shift from the feet's centre tried before a lift
 lift_margin_m: 0.06          # before a lift the body shifts to the minimum margin plus this (predicted)
 leveller_gain: 0.7           # fraction of the body's height/tilt error corrected after each move
 belt_hold_gain: 5.0           # planted belts are held in place: speed command -= gain x creep (1/s)
-max_span_m: 0.95            # a front leg steps only as far as keeps the stance (front tip to rear tip) this short
+max_span_m: 1.2              # a front leg steps only as far as keeps the stance (front tip to rear tip) this short
 climb_posture_fl: [0.0, 2.0, -1.6, -0.4]  # the walking posture: tracks level, standing on their whole length
 track_pitch_rad: 0.0         # preferred tip-down pitch of a planted track while climbing
-min_foot_gap_m: 0.54         # a rear tip stays this far behind the front tip on its side
+min_foot_gap_m: 0.66         # a rear tip stays this far behind the front tip on its side
 foot_y_m: 0.249               # tips land this far from the centre line (outboard of the 0.249 m leg plane, clear of the joint-1 singularity)
+level_step_m: 0.10           # along one level a rear tip steps at most this far ahead of the other rear tip (they leapfrog)
+edge_clearance_m: 0.03       # a leg stepping onto a level first lifts its tip this far above that level (then swings at clearance_m above the terrain)
+max_side_shift_m: 0.05       # largest sideways body shift, tried only when forward/backward shifts cannot give a lift its margin
+min_supported_track_m: 0.15  # a planted track rests level on at least this much of its length (its forward part); the rest may overhang the edge it stepped past
+front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows)
+rear_first: false            # Phase 1: walk the rear legs up close before the front legs step up (true leaves the front legs too tucked to lift over the riser)

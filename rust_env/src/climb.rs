@@ -7,26 +7,38 @@
 //! body backward, front legs forward (front right, then front left); body forward, rear legs
 //! forward (rear left, then rear right). The phases of Fig. 4 come out of the same cycle:
 //!
-//! - **Phase 1**: a front leg whose next foothold would straddle the riser reaches past it,
-//!   onto the tread, as soon as the leg can reach a foothold there (the body walks forward
-//!   until it can); the body rises with its supports.
-//! - **Phase 2**: front legs on the tread, rear legs below, the cycle walks the robot forward
+//! - **Phase 1**: the rear legs walk up (short leapfrogging steps), then each front leg
+//!   steps to the nearest place on the tread where its track lies level (at least
+//!   `min_supported_track_m` of it on the tread, the rest overhanging the edge behind it).
+//!   The front swing backs off the riser, lifts above the tread, rises, swings forward in
+//!   short Cartesian steps (joint-space moves between far-apart poses sag into the edge),
+//!   and puts the track down.
+//! - **Phase 2**: front legs on the tread, rear legs below; the cycle walks the robot forward
 //!   until the rear legs reach the riser.
-//! - **Phase 3**: the body moves forward (and sideways if forward/backward shifts cannot give
-//!   the minimum margin, as the paper needed above 3 h_t), then the rear legs reach up onto
-//!   the tread.
+//! - **Phase 3**: the rear legs step up (or stand at the foot of the riser on their rear
+//!   ends, the track rising over the edge, then step up).
 //!
 //! Everything that depends on the rise is computed from the terrain height map under and
 //! ahead of the robot (the robot's perception of the step), never from a per-height table:
-//! footholds are the nearest reachable places where a whole track rests on one level surface
-//! at least `edge_margin_m` from an edge; swing heights clear the highest terrain under the
-//! swing; the body keeps `body_height_m` above its supports and `body_clearance_m` above the
-//! terrain under it. When a track cannot reach lying flat, the inverse kinematics tilts it,
-//! tip down, until it can. Before every lift the body moves until the stability margin over
-//! the three other legs is at least `min_stability_margin_m`: first along x only, then toward
-//! the three legs' centroid (a sideways shift); if no shift within `max_body_shift_m` gives
-//! it, the lift is refused with an error. After every move a leveller corrects part of the
-//! body's height, roll and pitch error (the joints are PD-compliant and sag under load).
+//! footholds are places where a track lies level on one surface; swing heights clear the
+//! terrain under the swing; the body keeps `body_height_m` above its supports and
+//! `body_clearance_m` above the terrain under it. When a track cannot reach lying flat, the
+//! inverse kinematics tilts it, tip down, until it can. A step is planned with the body
+//! position too: the nearest body position (forward/backward shifts first, then with a
+//! sideways shift of at most `max_side_shift_m`) from which every planted leg holds, the
+//! whole swing reaches, and the predicted three-leg margin, at lift-off and at touch-down
+//! (the swinging leg's mass moves the COM), is at least `min_stability_margin_m` plus
+//! `lift_margin_m` (`front_lift_margin_m` for a front leg). After the shift the margin is
+//! measured; a lift below the minimum is refused with an error naming the leg. A leg for
+//! which no such body position exists does not lift; when no leg can step the climb stops
+//! with every leg's reason. After every move a leveller corrects part of the body's height,
+//! roll and pitch error (the joints are PD-compliant and sag under load).
+//!
+//! STATUS: Phase 1 works on a 1 h_t step (both front tracks level on the tread, margin > 0
+//! at every step, no body contact); then the rear legs, about 1 m behind the front tips,
+//! cannot lift with the margin and the climb stops. Higher rises fail in Phase 1 (a front
+//! leg's swing catches the riser, or its lift has no margin), some with a negative margin
+//! during a swing.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -40,6 +52,8 @@ use crate::stance::{MoveRunner, TracePoint};
 const BODY_HALF: [f64; 3] = [0.185, 0.1425, 0.075];
 /// Offsets from the preferred track pitch tried, in order, when it cannot reach (rad).
 const PITCH_OFFSETS: [f64; 11] = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.45, 0.45, -0.6, 0.6];
+/// Track pitches (rad, tip up) tried in order for a front leg's lift-off pose.
+const LIFT_PITCHES: [f64; 1] = [0.0];
 /// Smallest knee bend accepted from the inverse kinematics (rad): keeps away from the
 /// stretched-leg singularity, where the joints cannot hold the body.
 const MIN_KNEE_RAD: f64 = 0.12;
@@ -47,8 +61,17 @@ const MIN_KNEE_RAD: f64 = 0.12;
 /// planted (the body and the upper links move, the tracks stay): 8.6 kg body plus about half
 /// of the 14 kg of legs, over 22.6 kg. Used only to predict how far to shift before a lift.
 const COM_SHARE: f64 = 0.7;
+/// Share of a swinging leg's tip displacement that moves the robot's centre of mass: about
+/// 3.5 kg of leg over 22.6 kg, the leg's own centre moving somewhat less than its tip.
+const LEG_SHARE: f64 = 0.12;
+/// Longest forward move of a swinging tip in one joint-space move (m).
+const SWING_STEP_M: f64 = 0.05;
 /// Largest change of a joint angle in one move (rad): keeps the IK on the seed's branch.
 const MAX_JOINT_JUMP_RAD: f64 = 1.6;
+/// Largest change of a joint angle in one move of a leg in the air (rad).
+const MAX_AIR_JOINT_JUMP_RAD: f64 = 3.2;
+/// Largest change of the yaw joint (θ1) in one move (rad): the leg stays in its plane.
+const MAX_YAW_JUMP_RAD: f64 = 0.5;
 /// How far the wrist stays outboard of the shoulder along x (m).
 const WRIST_OUTBOARD_M: f64 = -0.06;
 /// Sampling step of the height map along a footprint (m).
@@ -96,6 +119,10 @@ pub struct Climber<'a> {
     top_z: f64,
     /// Print every move to stderr (for tuning).
     pub verbose: bool,
+    /// The front leg whose lift-off pose is being solved (see [`Climber::leg_ik_from`]).
+    lift_leg: std::cell::Cell<Option<usize>>,
+    /// Why each leg's last planned step was not possible (for the stall message).
+    why: std::cell::RefCell<[String; 4]>,
 }
 
 fn body_rotation(quat: &[f64; 4]) -> UnitQuaternion<f64> {
@@ -134,6 +161,8 @@ impl<'a> Climber<'a> {
             track_r,
             top_z,
             verbose: std::env::var_os("CRICKET_CLIMB_VERBOSE").is_some(),
+            lift_leg: std::cell::Cell::new(None),
+            why: Default::default(),
         })
     }
 
@@ -149,6 +178,31 @@ impl<'a> Climber<'a> {
             .map(|i| t.height_at((x - m + i as f64 * SAMPLE_M).min(x + m), y))
             .all(|h| (h - h0).abs() < 1e-9)
             .then_some(h0)
+    }
+
+    /// Surface height under the track of `leg` with its tip at x, if the track can lie level
+    /// there: at least `min_supported_track_m` of it, at its outer end (front legs: the
+    /// forward end; rear legs: the forward end too, which is the end toward the next level),
+    /// rests on one level surface, `edge_margin_m` clear of that surface's far edge, and the
+    /// rest of it is over terrain no higher (it may overhang an edge it has stepped past,
+    /// but never rests across two levels).
+    fn footprint_level(&self, leg: usize, x: f64, y: f64) -> Option<f64> {
+        let m = self.p.edge_margin_m + self.track_r;
+        let supp = self.p.min_supported_track_m.min(self.track_len);
+        let (front_end, back_end) = if is_front(leg) {
+            (x, x - self.track_len)
+        } else {
+            (x + self.track_len, x)
+        };
+        let (lo, hi) = (front_end - supp, front_end + m);
+        let t = self.r.sim.terrain();
+        let h0 = t.height_at(front_end, y);
+        let n = ((hi - lo) / SAMPLE_M).ceil() as usize;
+        let level = (0..=n)
+            .map(|i| t.height_at((lo + i as f64 * SAMPLE_M).min(hi), y))
+            .all(|h| (h - h0).abs() < 1e-9);
+        let below = t.max_height_between(back_end - self.track_r, lo, y) <= h0 + 1e-9;
+        (level && below).then_some(h0)
     }
 
     /// Whether the track of a leg at joint angles `q`, on a body at `pos`/`rot`, stays out of
@@ -211,10 +265,28 @@ impl<'a> Climber<'a> {
         // A planted track tilts only tip down (it rests on its tip); one in the air may tilt
         // either way.
         let in_air = foot.z > self.r.sim.terrain().height_at(foot.x, foot.y) + self.track_r + 0.01;
+        // A leg in the air may swing far (unfolding from a tuck to a long reach) but keeps
+        // its elbow branch (the sign of θ3).
+        let jump = if in_air {
+            MAX_AIR_JOINT_JUMP_RAD
+        } else {
+            MAX_JOINT_JUMP_RAD
+        };
         // Why the level track (pitch 0) was rejected, for the error message.
         let mut flat_reason = String::new();
-        for &off in &PITCH_OFFSETS {
-            let mag = (self.p.track_pitch_rad + off).clamp(0.0, 1.55);
+        // A front leg lifting off tilts its track tip up about the wrist, as far as it can,
+        // rather than folding (a folded lift drags the track back along the ground).
+        let lifting = in_air && self.lift_leg.get() == Some(leg);
+        let mags: Vec<f64> = if lifting {
+            LIFT_PITCHES.to_vec()
+        } else {
+            PITCH_OFFSETS
+                .iter()
+                .map(|off| (self.p.track_pitch_rad + off).clamp(0.0, 1.55))
+                .collect()
+        };
+        for (i, &mag) in mags.iter().enumerate() {
+            let off = if i == 0 { 0.0 } else { 1.0 };
             for sign in [1.0, -1.0] {
                 if mag == 0.0 && sign < 0.0 {
                     continue;
@@ -233,10 +305,11 @@ impl<'a> Climber<'a> {
                         };
                         if !(in_air || mag == 0.0 || wrist.z > tip_b.z) {
                             "the track would tilt tip up".to_string()
-                        } else if !q
-                            .iter()
-                            .zip(&seed)
-                            .all(|(a, b)| (a - b).abs() <= MAX_JOINT_JUMP_RAD)
+                        } else if lifting && mag > 0.0 && wrist.z > tip_b.z {
+                            "a lifting track tilts tip up".to_string()
+                        } else if !q.iter().zip(&seed).all(|(a, b)| (a - b).abs() <= jump)
+                            || (q[0] - seed[0]).abs() > MAX_YAW_JUMP_RAD
+                            || q[2] * seed[2] < 0.0
                         {
                             format!("the solution {q:.2?} jumps branch from {seed:.2?}")
                         } else if !outboard {
@@ -378,8 +451,9 @@ impl<'a> Climber<'a> {
         Err(last_err.expect("tried at least one move"))
     }
 
-    /// Predicted three-leg margin if the body moves by (dx, dy).
-    fn predicted_margin(&self, leg: usize, dx: f64, dy: f64) -> f64 {
+    /// Predicted three-leg margin if the body moves by (dx, dy) and the lifted leg's tip
+    /// then moves `leg_dx` forward: the smaller of the margins at lift-off and touch-down.
+    fn predicted_margin(&self, leg: usize, dx: f64, dy: f64, leg_dx: f64) -> f64 {
         let s = self.r.sim.state();
         let contacts: Vec<[f64; 2]> = s
             .contact_points
@@ -389,195 +463,290 @@ impl<'a> Climber<'a> {
             .map(|(p, _)| [p[0], p[1]])
             .collect();
         let com = [s.com[0] + COM_SHARE * dx, s.com[1] + COM_SHARE * dy];
-        stability_margin(com, &contacts)
+        let moved = [com[0] + LEG_SHARE * leg_dx, com[1]];
+        stability_margin(com, &contacts).min(stability_margin(moved, &contacts))
     }
 
-    /// Place the body for lifting `leg`: as far forward as the margin over the other three
-    /// legs allows for a front leg (so it reaches furthest onto a step), as little forward
-    /// as it needs for a rear leg; along x first (the paper's forward/backward shifts), then
-    /// also sideways, toward the other three legs' centroid. Refuses (an error) when no
-    /// shift within `max_body_shift_m` of the feet's centre gives the minimum margin.
-    fn place_body_for(&mut self, leg: usize) -> Result<()> {
-        // The COM prediction is rough (the legs' share of a body move, tilted tracks'
-        // point contacts): measure after each shift and shift again if short.
-        for attempt in 0..4 {
-            if self.place_body_once(leg, attempt == 3)? {
-                return Ok(());
+    /// Predicted margin beyond the minimum aimed for before lifting `leg` (m).
+    fn lift_margin(&self, leg: usize) -> f64 {
+        if is_front(leg) {
+            self.p.front_lift_margin_m
+        } else {
+            self.p.lift_margin_m
+        }
+    }
+
+    /// Where a track of `leg` with its tip at x can rest, and at which surface height: the
+    /// whole track on one level surface (see [`Climber::footprint_level`]); or, for a rear
+    /// leg at the foot of a riser, standing on its rear end with the track rising over the
+    /// higher level ahead (the inverse kinematics tilts it, and checks it clears the edge).
+    fn surface(&self, leg: usize, x: f64, y: f64) -> Option<f64> {
+        if let Some(h) = self.footprint_level(leg, x, y) {
+            return Some(h);
+        }
+        if is_front(leg) {
+            return None;
+        }
+        let h = self.tip_level(x, y)?;
+        let t = self.r.sim.terrain();
+        let ahead = t.max_height_between(x, x + self.track_len + self.p.edge_margin_m, y);
+        let behind = t.max_height_between(x - self.p.edge_margin_m, x, y);
+        (ahead > h + 1e-6 && behind <= h + 1e-9).then_some(h)
+    }
+
+    /// The four targets of a swing of `leg` to tip x on a surface at height h: lift (as
+    /// high as clears the destination level's edge, at least `clearance_m` up; a front leg
+    /// stepping up also backs off the riser), rise to a height clearing the terrain under
+    /// the whole swing, forward, down.
+    fn swing_points(&self, leg: usize, x: f64, h: f64) -> [Vector3<f64>; 4] {
+        let f = self.feet[leg];
+        let ceiling = self.swing_ceiling(leg, f.x, x, f.y);
+        let z_air = (ceiling + self.track_r + self.p.clearance_m).max(f.z + self.p.clearance_m);
+        let z_lift = (h + self.track_r + self.p.edge_clearance_m)
+            .max(f.z + self.p.clearance_m)
+            .min(z_air);
+        let y1 = self.foot_y(leg);
+        // A front track lifting toward a higher level first backs off the riser it faces.
+        let back = if is_front(leg) && h > f.z - self.track_r + self.p.press_m + 0.01 {
+            self.p.edge_clearance_m
+        } else {
+            0.0
+        };
+        [
+            Vector3::new(f.x - back, f.y, z_lift),
+            Vector3::new(f.x - back, f.y, z_air),
+            Vector3::new(x, y1, z_air),
+            Vector3::new(x, self.foot_y(leg), h + self.track_r - self.p.press_m),
+        ]
+    }
+
+    /// The swing's targets in order: lift, rise, the forward move in steps of at most
+    /// `SWING_STEP_M` (joint-space moves between far-apart poses sag and can catch an edge),
+    /// down.
+    fn swing_path(&self, leg: usize, x: f64, h: f64) -> Vec<Vector3<f64>> {
+        let [lift, rise, air, touch] = self.swing_points(leg, x, h);
+        let n = ((air - rise).norm() / SWING_STEP_M).ceil().max(1.0) as usize;
+        let mut path = vec![lift, rise];
+        path.extend((1..=n).map(|k| rise + (air - rise) * (k as f64 / n as f64)));
+        path.push(touch);
+        path
+    }
+
+    /// Whether every move of a swing reaches from `body`.
+    fn swing_reaches(&self, leg: usize, x: f64, h: f64, body: &Vector3<f64>) -> bool {
+        let mut q: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
+        for (i, p) in self.swing_path(leg, x, h).iter().enumerate() {
+            self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
+            let r = self.leg_ik_from(leg, p, body, &q);
+            self.lift_leg.set(None);
+            match r {
+                Ok(next) => q = next,
+                Err(_) => return false,
             }
         }
-        Ok(())
+        true
     }
 
-    /// One body shift toward the margin that allows lifting `leg`; `Ok(true)` once the
-    /// measured margin reaches the aimed-for value (or, on the `last` try, the minimum).
-    fn place_body_once(&mut self, leg: usize, last: bool) -> Result<bool> {
-        let need = self.p.min_stability_margin_m;
-        let target = need + self.p.lift_margin_m;
-        let cx = self.centre_x();
-        let y0 = self.body.y;
+    /// Body positions from which the other legs hold and lifting `leg` keeps a predicted
+    /// margin of at least `need`, nearest the present body first: forward/backward shifts
+    /// (the paper's), then the same with a sideways shift toward the other three feet.
+    fn body_options(&self, leg: usize, need: f64, leg_dx: f64) -> Vec<Vector3<f64>> {
         let steps = (self.p.max_body_shift_m / 0.01).round() as i64;
-        // Candidate body x, nearest the feet's centre first: the smallest shift that
-        // gives the margin (backward before a front leg lifts, forward before a rear one).
-        let mut xs: Vec<f64> = (-steps..=steps).map(|i| cx + i as f64 * 0.01).collect();
-        xs.sort_by(|a, b| (a - cx).abs().total_cmp(&(b - cx).abs()));
-        // Only body positions every planted leg can hold count.
-        let feasible = |x: f64, dy: f64| {
-            let target = Vector3::new(x, y0 + dy, self.body_z(x));
-            self.all_targets(&self.feet, &target).is_ok()
-        };
-        let margin_at = |x: f64, dy: f64| {
-            if feasible(x, dy) {
-                self.predicted_margin(leg, x - self.body.x, dy)
-            } else {
-                f64::NEG_INFINITY
+        let x0 = self.body.x;
+        let mut dxs: Vec<f64> = (-steps..=steps).map(|i| i as f64 * 0.01).collect();
+        dxs.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
+        let gy = (0..4)
+            .filter(|&l| l != leg)
+            .map(|l| self.feet[l].y)
+            .sum::<f64>()
+            / 3.0;
+        let dy_side = (gy - self.body.y).clamp(-self.p.max_side_shift_m, self.p.max_side_shift_m);
+        let mut out = Vec::new();
+        for dy in [0.0, dy_side] {
+            for &dx in &dxs {
+                let b = Vector3::new(x0 + dx, self.body.y + dy, self.body_z(x0 + dx));
+                if self.predicted_margin(leg, dx, dy, leg_dx) >= need
+                    && self.all_targets(&self.feet, &b).is_ok()
+                {
+                    out.push(b);
+                }
             }
-        };
-        // The first x (forward-most for a front leg) with the aimed-for margin; failing
-        // that, the x with the best margin if it reaches the minimum.
-        let best_x = |dy: f64| -> Option<f64> {
-            if let Some(&x) = xs.iter().find(|&&x| margin_at(x, dy) >= target) {
-                return Some(x);
+            if !out.is_empty() {
+                break;
             }
-            let (x, m) = xs.iter().map(|&x| (x, margin_at(x, dy))).fold(
-                (f64::NAN, f64::NEG_INFINITY),
-                |b, c| if c.1 > b.1 { c } else { b },
+        }
+        out
+    }
+
+    /// Plan a step of `leg` to a foothold with tip x in [lo, hi]: a higher level wins, then
+    /// the place nearest `want`; the body stands where the swing reaches and the margin
+    /// allows. `None` if no foothold in range can be reached from any such body position.
+    fn plan_step(
+        &self,
+        leg: usize,
+        lo: f64,
+        hi: f64,
+        want: f64,
+    ) -> Option<(f64, f64, Vector3<f64>)> {
+        let f = self.feet[leg];
+        let cur_level = f.z - self.track_r + self.p.press_m;
+        let n = ((hi - lo) / 0.01).floor().max(-1.0) as i64;
+        let mut xs: Vec<(f64, f64)> = (0..=n)
+            .map(|i| lo + i as f64 * 0.01)
+            .filter_map(|x| self.surface(leg, x, f.y).map(|h| (x, h)))
+            .collect();
+        let up = |h: f64| h > cur_level + 0.01;
+        xs.sort_by(|a, b| {
+            up(b.1)
+                .cmp(&up(a.1))
+                .then((a.0 - want).abs().total_cmp(&(b.0 - want).abs()))
+        });
+        if xs.is_empty() {
+            self.why.borrow_mut()[leg] = format!(
+                "leg {}: no place in [{lo:.3}, {hi:.3}] m where its track rests level",
+                self.r.legs.legs[leg].name
             );
-            (m >= need + 0.01).then_some(x)
+            if self.verbose {
+                eprintln!("    leg {leg}: no foothold in [{lo:.3}, {hi:.3}]");
+            }
+            return None;
+        }
+        let need = self.p.min_stability_margin_m + self.lift_margin(leg);
+        let mut n_bodies = 0;
+        for &(x, h) in &xs {
+            let bodies = self.body_options(leg, need, x - f.x);
+            n_bodies = n_bodies.max(bodies.len());
+            if let Some(b) = bodies.iter().find(|b| self.swing_reaches(leg, x, h, b)) {
+                return Some((x, h, *b));
+            }
+            if std::env::var_os("CRICKET_CLIMB_DEBUG").is_some() && h > cur_level + 0.01 {
+                for b in &bodies {
+                    let mut q: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
+                    for (i, p) in self.swing_path(leg, x, h).iter().enumerate() {
+                        self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
+                        let r = self.leg_ik_from(leg, p, b, &q);
+                        self.lift_leg.set(None);
+                        match r {
+                            Ok(n) => q = n,
+                            Err(e) => {
+                                eprintln!(
+                                    "      x {x:.3} body {:.3}: waypoint {i} ({:.3},{:.3}): {e}",
+                                    b.x, p.x, p.z
+                                );
+                                break;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let bodies = vec![(); n_bodies];
+        let why = if n_bodies == 0 {
+            format!(
+                "refusing to lift leg {}: no body shift within {:.3} m (sideways {:.3} m) gives \
+                 the other legs a predicted stability margin of {need:.3} m",
+                self.r.legs.legs[leg].name, self.p.max_body_shift_m, self.p.max_side_shift_m
+            )
+        } else {
+            format!(
+                "leg {}: no foothold in [{lo:.3}, {hi:.3}] m is reachable from a body position \
+                 with the margin",
+                self.r.legs.legs[leg].name
+            )
         };
-        let mut chosen = best_x(0.0).map(|x| (x, y0));
-        if chosen.is_none() {
-            // Sideways too: toward the centroid of the other three feet.
-            let others: Vec<&Vector3<f64>> = (0..4)
-                .filter(|&l| l != leg)
-                .map(|l| &self.feet[l])
-                .collect();
-            let gy = others.iter().map(|f| f.y).sum::<f64>() / 3.0;
-            let dy = (gy - y0).clamp(-self.p.max_body_shift_m, self.p.max_body_shift_m);
-            chosen = best_x(dy).map(|x| (x, y0 + dy));
+        self.why.borrow_mut()[leg] = why;
+        if self.verbose {
+            eprintln!(
+                "    leg {leg}: no step in [{lo:.3}, {hi:.3}] ({} footholds, {} body positions)",
+                xs.len(),
+                bodies.len()
+            );
         }
-        let now = crate::stance::margin_without_leg(self.r.sim.state(), leg);
-        let Some((bx, by)) = chosen else {
-            return Err(Error::invalid(
-                "gait",
-                format!(
-                    "refusing to lift leg {leg}: the other legs' stability margin is {now:.4} m \
-                     and no body shift within {:.3} m of the feet's centre raises it to the \
-                     minimum {need:.4} m",
-                    self.p.max_body_shift_m
-                ),
-            ));
-        };
-        if (bx - self.body.x).abs() > 0.005 || (by - self.body.y).abs() > 0.005 {
-            self.move_body(bx, by)?;
-        }
-        let now = crate::stance::margin_without_leg(self.r.sim.state(), leg);
-        if now >= target - 0.5 * self.p.lift_margin_m {
-            return Ok(true);
-        }
-        if !last {
+        None
+    }
+
+    /// Step `leg` to a foothold in [lo, hi] nearest `want` (see [`Climber::plan_step`]):
+    /// shift the body, check the measured margin over the other three legs (refusing the
+    /// lift, with an error naming the leg, if it is below `min_stability_margin_m`), then
+    /// lift, move forward and put down. Returns whether the leg moved.
+    fn step_to(&mut self, leg: usize, lo: f64, hi: f64, want: f64) -> Result<bool> {
+        let need = self.p.min_stability_margin_m;
+        let name = self.r.legs.legs[leg].name.clone();
+        let Some(mut plan) = self.plan_step(leg, lo, hi, want) else {
             return Ok(false);
+        };
+        if self.verbose {
+            eprintln!(
+                "  step {name} to x {:.3} (level {:.3}) from body ({:.3}, {:.3})",
+                plan.0, plan.1, plan.2.x, plan.2.y
+            );
         }
+        // The COM prediction is rough: shift, measure, shift again if short.
+        for _ in 0..3 {
+            let b = plan.2;
+            if (b - self.body).norm() > 0.004 {
+                if self.all_targets(&self.feet, &b).is_err() {
+                    break;
+                }
+                self.go(self.feet, b, true)?;
+            }
+            let now = crate::stance::margin_without_leg(self.r.sim.state(), leg);
+            let reach = self.swing_reaches(leg, plan.0, plan.1, &self.body);
+            if now >= need + 0.5 * self.lift_margin(leg) && reach {
+                break;
+            }
+            match self.plan_step(leg, lo, hi, want) {
+                Some(p) => plan = p,
+                None => break,
+            }
+        }
+        let now = crate::stance::margin_without_leg(self.r.sim.state(), leg);
         if now < need {
             return Err(Error::invalid(
                 "gait",
                 format!(
-                    "refusing to lift leg {leg}: after the body shift the other legs' stability \
-                     margin is {now:.4} m, below the minimum {need:.4} m"
+                    "refusing to lift leg {name}: the other legs' stability margin is {now:.4} m, \
+                     below the minimum {need:.4} m, and no body shift within {:.3} m raises it",
+                    self.p.max_body_shift_m
                 ),
             ));
         }
-        Ok(true)
-    }
-
-    /// The next foothold (tip x) of a leg: the reachable place nearest one stride ahead
-    /// where the whole track rests level; one on a higher level wins.
-    fn foothold(&self, leg: usize) -> Option<(f64, f64)> {
-        let f = self.feet[leg];
-        let want = f.x + self.p.stride_m;
-        let mut best: Option<(f64, f64, f64)> = None; // (x, surface, score)
-        let n = (self.p.max_step_m / 0.005).round() as usize;
-        let cur_level = f.z - self.track_r + self.p.press_m;
-        for i in 1..=n {
-            let x = f.x + i as f64 * 0.005;
-            // Tracks of the same side must not overlap: a rear tip stays behind the front
-            // track's rear end, a front tip ahead of the rear track's front end.
-            let side_mate = match leg {
-                0 => 2,
-                1 => 3,
-                2 => 0,
-                _ => 1,
-            };
-            let mate = self.feet[side_mate].x;
-            let gap = self.p.min_foot_gap_m;
-            if !is_front(leg) && x > mate - gap {
-                break;
-            }
-            // A front leg keeps the stance no longer than `max_span_m`, so that the rear
-            // legs can still lift (the COM must reach forward of the front-rear diagonal).
-            let rear_min = self.feet[2].x.min(self.feet[3].x);
-            if is_front(leg) && x > rear_min + self.p.max_span_m {
-                break;
-            }
-            if is_front(leg) && x < mate + gap {
-                continue;
-            }
-            let Some(h) = self.tip_level(x, f.y) else {
-                continue;
-            };
-            let ceiling = self.swing_ceiling(leg, f.x, x, f.y);
-            let z_air = ceiling + self.track_r + self.p.clearance_m;
-            let z_touch = h + self.track_r - self.p.press_m;
-            // The swing's three moves, each seeded by the one before.
-            let lift = Vector3::new(f.x, f.y, z_air.max(f.z + self.p.clearance_m));
-            let air = Vector3::new(x, self.foot_y(leg), lift.z);
-            let touch = Vector3::new(x, self.foot_y(leg), z_touch);
-            let reach = self.leg_ik(leg, &lift, &self.body).and_then(|q_lift| {
-                let q_air = self.leg_ik_from(leg, &air, &self.body, &q_lift)?;
-                self.leg_ik_from(leg, &touch, &self.body, &q_air)
-            });
-            if let Err(e) = reach {
-                if self.verbose && is_front(leg) {
-                    eprintln!("    foothold leg {leg} x {x:.3} on the upper level rejected: {e}");
-                }
-                continue;
-            }
-            let up = h > cur_level + 0.01;
-            let score = (x - want).abs() - if up { 10.0 } else { 0.0 };
-            if best.is_none_or(|b| score < b.2) {
-                best = Some((x, h, score));
-            }
-        }
-        best.map(|(x, h, _)| (x, h))
-    }
-
-    /// Swing a leg to its next foothold: lift, forward, down. Returns whether it moved.
-    fn swing(&mut self, leg: usize) -> Result<bool> {
-        let Some((x1, _)) = self.foothold(leg) else {
-            return Ok(false);
-        };
-        let f = self.feet[leg];
-        if x1 - f.x < 0.03 {
+        let (x1, h) = (plan.0, plan.1);
+        // The planted tracks may have crept during the shift: the others must still hold.
+        if !self.swing_reaches(leg, x1, h, &self.body)
+            || self.all_targets(&self.feet, &self.body).is_err()
+        {
             return Ok(false);
         }
-        self.place_body_for(leg)?;
-        // The body moved: re-plan the foothold from where it is now.
-        let Some((x1, h)) = self.foothold(leg) else {
-            return Ok(false);
-        };
-        let f = self.feet[leg];
-        if x1 - f.x < 0.03 {
-            return Ok(false);
-        }
-        let ceiling = self.swing_ceiling(leg, f.x, x1, f.y);
-        let z_air = ceiling + self.track_r + self.p.clearance_m;
+        let path = self.swing_path(leg, x1, h);
+        let last = path.len() - 1;
         let mut feet = self.feet;
-        feet[leg] = Vector3::new(f.x, f.y, z_air.max(f.z + self.p.clearance_m));
-        self.go(feet, self.body, false)?;
-        feet[leg].x = x1;
-        feet[leg].y = self.foot_y(leg);
-        self.go(feet, self.body, false)?;
-        feet[leg].z = h + self.track_r - self.p.press_m;
-        self.go(feet, self.body, true)?;
+        for (i, p) in path.into_iter().enumerate() {
+            feet[leg] = p;
+            self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
+            let q = self.all_targets(&feet, &self.body);
+            self.lift_leg.set(None);
+            let q = q?;
+            // Settle only where the leg stops: lifted, risen, over its foothold, down.
+            let settle = if i <= 1 || i + 2 > last {
+                self.p.settle_s
+            } else {
+                0.0
+            };
+            self.r.move_joints(&q, settle)?;
+            if self.verbose {
+                let st = self.r.sim.state();
+                let ql: [f64; 4] = std::array::from_fn(|j| st.q[leg * 4 + j]);
+                let t = Vector3::from(st.body_pos)
+                    + body_rotation(&st.body_quat) * self.r.legs.legs[leg].tip_body(&ql);
+                eprintln!(
+                    "      swing {i}/{last} target ({:.3},{:.3}) tip ({:.3},{:.3},{:.3}) margin {:.3} body ({:.3},{:.3},{:.3}) link contact {}",
+                    p.x, p.z, t.x, t.y, t.z, st.stability_margin_m, st.body_pos[0], st.body_pos[1], st.body_pos[2], st.link_contact
+                );
+            }
+        }
+        self.feet = feet;
+        self.level();
         Ok(true)
     }
 
@@ -596,9 +765,17 @@ impl<'a> Climber<'a> {
         self.feet.iter().map(|f| f.x).sum::<f64>() / 4.0
     }
 
-    /// Climb until all four tracks rest on the top level, or `max_cycles` cycles.
+    /// Climb until all four tracks rest on the top level, or `max_cycles` cycles. Each cycle
+    /// is the paper's: the front loop (front right, then front left), each leg after a body
+    /// shift; then the rear loop (rear left, then rear right). A front leg below the top
+    /// steps to the nearest place on a higher level where its whole track rests (Phase 1);
+    /// on top it steps only as far as makes room for the rear leg behind it (Phase 2). A
+    /// rear leg steps as far as it can, up when it can reach a higher level (Phase 3), or
+    /// else to the foot of the riser, standing on its rear end.
     pub fn climb(&mut self, max_cycles: usize) -> Result<usize> {
         let y0 = self.body.y;
+        let gap = self.p.min_foot_gap_m;
+        let mut rear_moved = true;
         for cycle in 0..max_cycles {
             if (0..4).all(|l| self.on_top(l)) {
                 let cx = self.centre_x();
@@ -607,30 +784,89 @@ impl<'a> Climber<'a> {
             }
             let front_up = self.on_top(0) && self.on_top(1);
             self.r.phase = if !front_up { 1 } else { 2 };
-            // Front right then front left, each after a body shift (backward unless the
-            // margin allows forward); then rear left, rear right, each after a forward shift.
-            let mut moved = self.swing(1)?;
-            moved |= self.swing(0)?;
-            let rear_level = self.feet[2].z;
-            let climbs = |c: &Self, leg: usize| {
-                c.foothold(leg)
-                    .is_some_and(|(_, h)| h + c.track_r - c.p.press_m > rear_level + 1e-6)
-            };
-            if front_up && (climbs(self, 2) || climbs(self, 3)) {
-                self.r.phase = 3;
+            let mut moved = false;
+            // With `rear_first`, in Phase 1 the rear legs close up first and the front legs
+            // step up once the rear legs can come no closer (a compact stance gives the
+            // rear lifts of Phase 2 their margin, but leaves the front legs too tucked to lift
+            // over a riser: their θ2 reaches its limit).
+            let front_loop =
+                !self.p.rear_first || front_up || self.on_top(0) || self.on_top(1) || !rear_moved;
+            for leg in [1, 0] {
+                if !front_loop {
+                    break;
+                }
+                let f = self.feet[leg];
+                let mate = self.feet[leg + 2];
+                let rear_min = self.feet[2].x.min(self.feet[3].x);
+                let lo = f.x + 0.03;
+                let hi = (f.x + self.p.max_step_m).min(rear_min + self.p.max_span_m);
+                let want = if self.on_top(leg) {
+                    let w = mate.x + gap + self.p.stride_m;
+                    if w < lo {
+                        continue;
+                    }
+                    w
+                } else {
+                    lo
+                };
+                moved |= self.step_to(leg, lo, hi, want)?;
             }
-            moved |= self.swing(2)?;
-            moved |= self.swing(3)?;
+            let mut rear_now = false;
+            for leg in [2, 3] {
+                let f = self.feet[leg];
+                let mate = self.feet[leg - 2];
+                let lo = f.x + 0.03;
+                // Along a level, short steps, so that the rear legs leapfrog (a long step
+                // of one leaves the other far behind, where its lift has no margin).
+                let other = self.feet[5 - leg].x;
+                let level_hi = (other + self.p.level_step_m).max(f.x + self.p.stride_m);
+                let can_climb = (0..=((self.p.max_step_m / 0.01) as i64)).any(|i| {
+                    let x = f.x + i as f64 * 0.01;
+                    self.surface(leg, x, f.y)
+                        .is_some_and(|h| h > f.z - self.track_r + self.p.press_m + 0.01)
+                });
+                let step = if can_climb {
+                    self.p.max_step_m
+                } else {
+                    level_hi - f.x
+                };
+                let hi = (f.x + step).min(mate.x - gap);
+                if hi < lo {
+                    continue;
+                }
+                if self.on_top(0) && self.on_top(1) && !self.on_top(leg) {
+                    self.r.phase = 3;
+                }
+                let stepped = self.step_to(leg, lo, hi, hi)?;
+                rear_now |= stepped;
+                moved |= stepped;
+            }
+            rear_moved = rear_now;
+            if !moved && !front_loop {
+                continue;
+            }
             if !moved {
+                let why: Vec<String> = self
+                    .why
+                    .borrow()
+                    .iter()
+                    .filter(|w| !w.is_empty())
+                    .cloned()
+                    .collect();
                 return Err(Error::invalid(
                     "climb",
                     format!(
                         "stalled in cycle {cycle}: no leg found a reachable foothold \
-                         (feet at x = {:.3}, {:.3}, {:.3}, {:.3})",
-                        self.feet[0].x, self.feet[1].x, self.feet[2].x, self.feet[3].x
+                         (feet at x = {:.3}, {:.3}, {:.3}, {:.3}): {}",
+                        self.feet[0].x,
+                        self.feet[1].x,
+                        self.feet[2].x,
+                        self.feet[3].x,
+                        why.join("; ")
                     ),
                 ));
             }
+            *self.why.borrow_mut() = Default::default();
         }
         Err(Error::invalid(
             "climb",

@@ -64,6 +64,47 @@ pub struct GaitParams {
     pub max_body_shift_m: f64,
     /// Fraction of the body's height and tilt error corrected after each move.
     pub leveller_gain: f64,
+    /// Along one level, how far a rear tip may step ahead of the other rear tip (m).
+    #[serde(default = "default_level_step")]
+    pub level_step_m: f64,
+    /// A leg stepping onto a level lifts its tip at least this far above that level (m).
+    #[serde(default = "default_edge_clearance")]
+    pub edge_clearance_m: f64,
+    /// Largest sideways body shift, tried only when forward/backward shifts cannot give
+    /// the margin for a lift (m).
+    #[serde(default = "default_side_shift")]
+    pub max_side_shift_m: f64,
+    /// Shortest length of a planted track that must rest on its level; the rest may
+    /// overhang an edge behind it (m).
+    #[serde(default = "default_supported_track")]
+    pub min_supported_track_m: f64,
+    /// [`GaitParams::lift_margin_m`] for the front legs (m): the prediction is closer for
+    /// them, and a front leg stepping up needs the body as far forward as it can be.
+    #[serde(default = "default_front_lift_margin")]
+    pub front_lift_margin_m: f64,
+    /// In Phase 1, walk the rear legs up close before the front legs step up.
+    #[serde(default)]
+    pub rear_first: bool,
+}
+
+fn default_front_lift_margin() -> f64 {
+    0.06
+}
+
+fn default_supported_track() -> f64 {
+    0.22
+}
+
+fn default_side_shift() -> f64 {
+    0.0
+}
+
+fn default_edge_clearance() -> f64 {
+    0.03
+}
+
+fn default_level_step() -> f64 {
+    0.12
 }
 
 impl GaitParams {
@@ -106,6 +147,11 @@ impl GaitParams {
             ("max_span_m", p.max_span_m, 0.3, 1.5),
             ("belt_hold_gain", p.belt_hold_gain, -1e-12, 100.0),
             ("leveller_gain", p.leveller_gain, -1e-12, 1.0),
+            ("level_step_m", p.level_step_m, 0.0, 0.6),
+            ("edge_clearance_m", p.edge_clearance_m, -1e-12, 0.3),
+            ("max_side_shift_m", p.max_side_shift_m, -1e-12, 0.3),
+            ("min_supported_track_m", p.min_supported_track_m, 0.0, 1.0),
+            ("front_lift_margin_m", p.front_lift_margin_m, -1e-12, 0.2),
         ] {
             if !(v.is_finite() && v > lo && v <= hi) {
                 return bad(field, v, &format!("in ({lo}, {hi}]"));

@@ -1,0 +1,112 @@
+//! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: what works so far.
+//! Phase 1 (front legs onto the tread) on a 1 h_t step; the refusal of lifts without margin.
+//! The full climb does not yet succeed (see `rust_env/src/climb.rs`).
+mod common;
+use common::*;
+use cricket_env::climb::{run_climb, ClimbReport};
+use cricket_env::gait::GaitParams;
+use cricket_env::terrain::StairsSpec;
+use cricket_env::{Simulation, TerrainKind};
+
+fn gait() -> GaitParams {
+    GaitParams::from_file(format!("{CONFIG_DIR}/gait/climb.yaml")).unwrap()
+}
+
+/// A robot in the climb posture, front tips 5 cm short of a single step of `rise_ht` h_t.
+fn step_sim(rise_ht: f64, g: &GaitParams) -> Simulation {
+    let mut robot = robot_config();
+    robot.initial_posture_fl = g.climb_posture_fl;
+    let mut simc = sim_config();
+    simc.terrain = TerrainKind::Stairs(StairsSpec {
+        rise_ht,
+        ..Default::default()
+    });
+    simc.start_xy_m = [1.0 - 0.47 - 0.05, 0.0];
+    Simulation::new(robot, simc).unwrap()
+}
+
+/// Heights of the contact points of each leg at the end.
+fn contact_heights(sim: &Simulation) -> [Vec<f64>; 4] {
+    let s = sim.state();
+    let mut by_leg: [Vec<f64>; 4] = Default::default();
+    for (p, &leg) in s.contact_points.iter().zip(&s.contact_legs) {
+        by_leg[leg].push(p[2]);
+    }
+    by_leg
+}
+
+fn assert_safe(rep: &ClimbReport) {
+    assert!(
+        rep.min_margin_m > 0.0,
+        "stability margin went to {} m ({:?})",
+        rep.min_margin_m,
+        rep.failure
+    );
+    assert_eq!(rep.body_contact_steps, 0, "the body touched the terrain");
+    assert!(rep.trace.iter().all(|p| p.margin_m > 0.0));
+}
+
+#[test]
+fn front_legs_step_onto_a_1_ht_tread_with_margin_and_no_body_contact() {
+    let g = gait();
+    let mut sim = step_sim(1.0, &g);
+    let rep = run_climb(&mut sim, &g, 20).unwrap();
+    assert!(
+        (rep.rise_m - 0.1).abs() < 1e-9,
+        "sensed rise {}",
+        rep.rise_m
+    );
+    assert_safe(&rep);
+    let h = contact_heights(&sim);
+    for (leg, name) in [(0, "fl"), (1, "fr")] {
+        assert!(!h[leg].is_empty(), "{name} has no contact");
+        assert!(
+            h[leg].iter().all(|&z| z > 0.09),
+            "{name} is not on the tread: contact heights {:?}",
+            h[leg]
+        );
+    }
+    // Whatever stopped the climb, it was the gait's own decision, not a blow-up.
+    if let Some(f) = &rep.failure {
+        assert!(f.contains("stalled") || f.contains("refusing"), "{f}");
+    }
+}
+
+#[test]
+fn planted_tracks_rest_on_one_level_and_never_straddle_the_edge() {
+    let g = gait();
+    let mut sim = step_sim(1.0, &g);
+    run_climb(&mut sim, &g, 20).unwrap();
+    for (leg, zs) in contact_heights(&sim).iter().enumerate() {
+        let (lo, hi) = zs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &z| {
+                (a.min(z), b.max(z))
+            });
+        assert!(
+            zs.is_empty() || hi - lo < 0.02,
+            "leg {leg} touches two levels: contact heights {zs:?}"
+        );
+    }
+}
+
+#[test]
+fn a_lift_without_the_minimum_margin_is_refused_naming_the_leg() {
+    // No body shift can give 0.3 m of three-leg margin: every lift is refused, none executed.
+    let mut g = gait();
+    g.min_stability_margin_m = 0.3;
+    let mut sim = step_sim(1.0, &g);
+    let rep = run_climb(&mut sim, &g, 5).unwrap();
+    assert!(!rep.success);
+    let f = rep.failure.expect("the climb must fail");
+    assert!(f.contains("refusing to lift leg"), "{f}");
+    assert!(["fl", "fr", "rl", "rr"]
+        .iter()
+        .any(|n| f.contains(&format!("leg {n}"))));
+    // No leg left the ground: a lift drops the margin to the three-leg value (< 0.1 m).
+    assert!(
+        rep.min_margin_m > 0.15,
+        "a leg lifted: margin {}",
+        rep.min_margin_m
+    );
+}
