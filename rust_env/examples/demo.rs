@@ -1,5 +1,7 @@
-//! `make demo` (until the Python layer has its own): roll the Cricket on flat ground, drive it
-//! into a stair of one track height, and print the energy per joint and per metre (eqs. 3-8).
+//! `make demo` (until the Python layer has its own): roll the Cricket on flat ground into a
+//! stair of one track height, mounting it with the legs as flippers (`rust_env/src/rolling.rs`),
+//! and print the energy per joint and per metre (eqs. 3-8).
+use cricket_env::rolling::{RollController, RollParams};
 use cricket_env::terrain::StairsSpec;
 use cricket_env::{SimConfig, Simulation, TerrainKind};
 
@@ -17,9 +19,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..sim.sim_config().clone()
     };
     sim.reset(0, Some(cfg))?;
-    let q0 = sim.state().q_target;
     let z0 = sim.state().body_pos[2];
     let speed = 0.2;
+    let params = RollParams::from_file(format!("{dir}/gait/roll.yaml"))?;
+    let mut rolling = RollController::new(&sim, params, speed)?;
     println!("Cricket demo: rolling at {speed} m/s towards a {h_t:.2} m step at x = 2.0 m");
     println!(
         "{:>6} {:>8} {:>8} {:>9} {:>10} {:>9}",
@@ -27,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let steps = (18.0 / sim.sim_config().control_period_s()) as usize;
     for k in 0..steps {
-        let s = sim.step(&q0, &[speed; 4])?;
+        let s = rolling.step(&mut sim)?;
         if let Some(t) = &s.termination {
             println!("episode ended: {t}");
             break;
