@@ -179,6 +179,8 @@ def test_a_stalled_roll_is_a_failure_not_an_exception() -> None:
         (_core.run_climb, {"rise_ht": 1.0, "n_steps": 0}, "n_steps"),
         (_core.run_climb, {"rise_ht": 1.0, "tread_m": 0.0}, "tread_m"),
         (_core.run_climb, {"rise_ht": 1.0, "max_cycles": -1}, "max_cycles"),
+        (_core.run_climb, {"rise_ht": 1.0, "seed": -1}, "seed"),
+        (_core.run_roll, {"rise_ht": 0.0, "seed": -3}, "seed"),
         (_core.run_roll, {"rise_ht": -0.5}, "rise_ht"),
         (_core.run_roll, {"rise_ht": math.inf}, "rise_ht"),
         (_core.run_roll, {"rise_ht": 0.0, "speed_m_s": math.nan}, "speed_m_s"),

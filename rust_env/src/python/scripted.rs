@@ -37,6 +37,13 @@ fn check_finite(name: &str, v: f64) -> crate::Result<()> {
     }
 }
 
+fn check_seed(seed: i64) -> crate::Result<()> {
+    if seed < 0 {
+        return Err(Error::invalid("seed", format!("must be >= 0, got {seed}")));
+    }
+    Ok(())
+}
+
 fn check_positive(name: &str, v: f64) -> crate::Result<()> {
     check_finite(name, v)?;
     if v > 0.0 {
@@ -74,7 +81,7 @@ impl ClimbArgs {
         rise_ht: f64,
         tread_m: f64,
         n_steps: i64,
-        seed: u64,
+        seed: i64,
         max_cycles: i64,
     ) -> crate::Result<Self> {
         check_positive("rise_ht", rise_ht)?;
@@ -91,13 +98,14 @@ impl ClimbArgs {
                 format!("must be in [0, {MAX_CYCLES}], got {max_cycles}"),
             ));
         }
+        check_seed(seed)?;
         check_config_dir("run_climb()", &config_dir)?;
         Ok(ClimbArgs {
             config_dir,
             rise_ht,
             tread_m,
             n_steps: n_steps as usize,
-            seed,
+            seed: seed as u64,
             max_cycles: max_cycles as usize,
         })
     }
@@ -144,7 +152,7 @@ impl RollArgs {
         speed_m_s: f64,
         distance_m: f64,
         max_time_s: f64,
-        seed: u64,
+        seed: i64,
     ) -> crate::Result<Self> {
         check_finite("rise_ht", rise_ht)?;
         if rise_ht < 0.0 {
@@ -164,6 +172,7 @@ impl RollArgs {
             ));
         }
         check_positive("max_time_s", max_time_s)?;
+        check_seed(seed)?;
         check_config_dir("run_roll()", &config_dir)?;
         Ok(RollArgs {
             config_dir,
@@ -171,7 +180,7 @@ impl RollArgs {
             speed_m_s,
             distance_m,
             max_time_s,
-            seed,
+            seed: seed as u64,
         })
     }
 
@@ -234,7 +243,7 @@ pub fn run_climb<'py>(
     rise_ht: f64,
     tread_m: f64,
     n_steps: i64,
-    seed: u64,
+    seed: i64,
     max_cycles: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let args = ClimbArgs::new(config_dir, rise_ht, tread_m, n_steps, seed, max_cycles)
@@ -294,7 +303,7 @@ pub fn run_roll<'py>(
     speed_m_s: f64,
     distance_m: f64,
     max_time_s: f64,
-    seed: u64,
+    seed: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let args = RollArgs::new(config_dir, rise_ht, speed_m_s, distance_m, max_time_s, seed)
         .map_err(|e| to_py_err(py, e))?;
