@@ -1,26 +1,19 @@
 //! Run the scripted climbing gait on single steps: `cargo run --release --example climb -- 1 2 3 4`
 //! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move.
-use cricket_env::climb::run_climb;
-use cricket_env::gait::GaitParams;
+use cricket_env::climb::{run_climb, stairs_climb_setup};
 use cricket_env::terrain::StairsSpec;
-use cricket_env::{RobotConfig, SimConfig, Simulation, TerrainKind};
 fn main() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
     let args: Vec<f64> = std::env::args()
         .skip(1)
         .map(|a| a.parse().unwrap())
         .collect();
-    let mut robot = RobotConfig::from_file(format!("{dir}/robot/cricket.yaml")).unwrap();
-    let g = GaitParams::from_file(format!("{dir}/gait/climb.yaml")).unwrap();
-    robot.initial_posture_fl = g.climb_posture_fl;
     for &rise in &args {
-        let mut simc = SimConfig::from_file(format!("{dir}/sim.yaml")).unwrap();
-        simc.terrain = TerrainKind::Stairs(StairsSpec {
+        let stairs = StairsSpec {
             rise_ht: rise,
             ..Default::default()
-        });
-        simc.start_xy_m = [1.0 - 0.47 - 0.05, 0.0];
-        let mut sim = Simulation::new(robot.clone(), simc).unwrap();
+        };
+        let (mut sim, g) = stairs_climb_setup(dir.as_ref(), stairs).unwrap();
         let t = std::time::Instant::now();
         let rep = run_climb(&mut sim, &g, 20).unwrap();
         let s = sim.state();

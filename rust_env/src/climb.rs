@@ -42,11 +42,15 @@
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+use std::path::Path;
+
+use crate::config::{RobotConfig, SimConfig};
 use crate::error::{Error, Result};
 use crate::gait::GaitParams;
 use crate::sim::{EnergyState, Simulation, N_JOINTS};
 use crate::stability::stability_margin;
 use crate::stance::{MoveRunner, TracePoint};
+use crate::terrain::{StairsSpec, TerrainKind};
 
 /// Half the body's length, width and height (m); `configs/robot/cricket.urdf`'s body box.
 const BODY_HALF: [f64; 3] = [0.185, 0.1425, 0.075];
@@ -885,6 +889,29 @@ impl<'a> Climber<'a> {
     }
 }
 
+/// Control steps [`run_climb`] holds the start posture before the gait begins; their energy is
+/// in the report's totals but not in its trace.
+pub const SETTLE_STEPS: usize = 25;
+/// How far before the first riser the body centre starts (m): the walking stance's front
+/// reach (0.47 m) plus a 5 cm gap.
+pub const START_BEFORE_RISER_M: f64 = 0.47 + 0.05;
+
+/// The simulation and gait a scripted climb runs with, from a config directory
+/// (`robot/cricket.yaml`, `gait/climb.yaml`, `sim.yaml`): the robot in the gait's
+/// `climb_posture_fl`, [`START_BEFORE_RISER_M`] before the first riser of `stairs`.
+pub fn stairs_climb_setup(
+    config_dir: &Path,
+    stairs: StairsSpec,
+) -> Result<(Simulation, GaitParams)> {
+    let mut robot = RobotConfig::from_file(config_dir.join("robot").join("cricket.yaml"))?;
+    let gait = GaitParams::from_file(config_dir.join("gait").join("climb.yaml"))?;
+    robot.initial_posture_fl = gait.climb_posture_fl;
+    let mut cfg = SimConfig::from_file(config_dir.join("sim.yaml"))?;
+    cfg.start_xy_m = [stairs.run_in_m - START_BEFORE_RISER_M, 0.0];
+    cfg.terrain = TerrainKind::Stairs(stairs);
+    Ok((Simulation::new(robot, cfg)?, gait))
+}
+
 /// Settle `sim` (already reset, robot in the walking posture) and climb; errors of the gait
 /// (refused lifts, unreachable footholds, stalls, blow-ups) end the climb as a failure with
 /// their message.
@@ -898,7 +925,7 @@ pub fn run_climb(
         sim.terrain().height_at(s.body_pos[0], s.body_pos[1])
     };
     let q0 = sim.state().q_target;
-    for _ in 0..25 {
+    for _ in 0..SETTLE_STEPS {
         sim.step(&q0, &[0.0; 4])?;
     }
     let t0 = sim.state().time_s;

@@ -3,26 +3,22 @@
 //! The full climb does not yet succeed (see `rust_env/src/climb.rs`).
 mod common;
 use common::*;
-use cricket_env::climb::{run_climb, ClimbReport};
+use cricket_env::climb::{run_climb, stairs_climb_setup, ClimbReport};
 use cricket_env::gait::GaitParams;
 use cricket_env::terrain::StairsSpec;
-use cricket_env::{Simulation, TerrainKind};
+use cricket_env::Simulation;
 
 fn gait() -> GaitParams {
     GaitParams::from_file(format!("{CONFIG_DIR}/gait/climb.yaml")).unwrap()
 }
 
 /// A robot in the climb posture, front tips 5 cm short of a single step of `rise_ht` h_t.
-fn step_sim(rise_ht: f64, g: &GaitParams) -> Simulation {
-    let mut robot = robot_config();
-    robot.initial_posture_fl = g.climb_posture_fl;
-    let mut simc = sim_config();
-    simc.terrain = TerrainKind::Stairs(StairsSpec {
+fn step_sim(rise_ht: f64) -> Simulation {
+    let stairs = StairsSpec {
         rise_ht,
         ..Default::default()
-    });
-    simc.start_xy_m = [1.0 - 0.47 - 0.05, 0.0];
-    Simulation::new(robot, simc).unwrap()
+    };
+    stairs_climb_setup(CONFIG_DIR.as_ref(), stairs).unwrap().0
 }
 
 /// Heights of the contact points of each leg at the end.
@@ -49,7 +45,7 @@ fn assert_safe(rep: &ClimbReport) {
 #[test]
 fn front_legs_step_onto_a_1_ht_tread_with_margin_and_no_body_contact() {
     let g = gait();
-    let mut sim = step_sim(1.0, &g);
+    let mut sim = step_sim(1.0);
     let rep = run_climb(&mut sim, &g, 20).unwrap();
     assert!(
         (rep.rise_m - 0.1).abs() < 1e-9,
@@ -75,7 +71,7 @@ fn front_legs_step_onto_a_1_ht_tread_with_margin_and_no_body_contact() {
 #[test]
 fn planted_tracks_rest_on_one_level_and_never_straddle_the_edge() {
     let g = gait();
-    let mut sim = step_sim(1.0, &g);
+    let mut sim = step_sim(1.0);
     run_climb(&mut sim, &g, 20).unwrap();
     for (leg, zs) in contact_heights(&sim).iter().enumerate() {
         let (lo, hi) = zs
@@ -95,7 +91,7 @@ fn a_lift_without_the_minimum_margin_is_refused_naming_the_leg() {
     // No body shift can give 0.3 m of three-leg margin: every lift is refused, none executed.
     let mut g = gait();
     g.min_stability_margin_m = 0.3;
-    let mut sim = step_sim(1.0, &g);
+    let mut sim = step_sim(1.0);
     let rep = run_climb(&mut sim, &g, 5).unwrap();
     assert!(!rep.success);
     let f = rep.failure.expect("the climb must fail");

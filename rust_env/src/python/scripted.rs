@@ -1,7 +1,7 @@
 //! The scripted runs, one call each: the climbing gait on stairs ([`crate::climb::run_climb`])
 //! and the rolling controller on flat ground or into one step ([`crate::rolling::run_roll`]).
-//! Both build their simulation from a configs directory exactly as
-//! `rust_env/examples/climb.rs` and `rust_env/examples/roll.rs` do, run with the GIL released
+//! The climb builds its simulation with [`crate::climb::stairs_climb_setup`], the roll as
+//! `rust_env/examples/roll.rs` does; both run with the GIL released
 //! and return a dict of floats, strings and NumPy arrays.
 
 use std::path::{Path, PathBuf};
@@ -10,8 +10,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::climb::{run_climb as core_run_climb, ClimbReport};
-use crate::gait::GaitParams;
+use crate::climb::{run_climb as core_run_climb, stairs_climb_setup, ClimbReport, SETTLE_STEPS};
 use crate::rolling::{run_roll as core_run_roll, RollParams, RollReport};
 use crate::terrain::StairsSpec;
 use crate::{Error, RobotConfig, SimConfig, Simulation, TerrainKind};
@@ -20,12 +19,6 @@ use super::convert::energy_dict;
 use super::errors::to_py_err;
 use super::guarded;
 
-/// Control steps `run_climb` holds the climbing posture before the gait starts
-/// (`rust_env/src/climb.rs`); their energy is in the totals but not in the trace.
-const SETTLE_STEPS: f64 = 25.0;
-/// How far before the first riser the body centre starts (m), as `rust_env/examples/climb.rs`
-/// places it (`run_in_m - 0.47 - 0.05`: the walking stance's front reach plus a gap).
-const START_BEFORE_RISER_M: f64 = 0.47 + 0.05;
 /// Largest `max_cycles` accepted (a typo guard: a climb takes a few cycles per step).
 const MAX_CYCLES: i64 = 10_000;
 
@@ -110,22 +103,15 @@ impl ClimbArgs {
         })
     }
 
-    /// Set up as `rust_env/examples/climb.rs` does and climb.
+    /// Set up with [`stairs_climb_setup`] and climb.
     fn run(&self) -> crate::Result<(ClimbReport, f64)> {
-        let dir = &self.config_dir;
-        let mut robot = RobotConfig::from_file(dir.join("robot").join("cricket.yaml"))?;
-        let gait = GaitParams::from_file(dir.join("gait").join("climb.yaml"))?;
-        robot.initial_posture_fl = gait.climb_posture_fl;
-        let mut cfg = SimConfig::from_file(dir.join("sim.yaml"))?;
         let spec = StairsSpec {
             rise_ht: self.rise_ht,
             tread_m: self.tread_m,
             n_steps: self.n_steps,
             ..Default::default()
         };
-        cfg.start_xy_m = [spec.run_in_m - START_BEFORE_RISER_M, 0.0];
-        cfg.terrain = TerrainKind::Stairs(spec);
-        let mut sim = Simulation::new(robot, cfg)?;
+        let (mut sim, gait) = stairs_climb_setup(&self.config_dir, spec)?;
         if self.seed != 0 {
             sim.reset(self.seed, None)?;
         }
@@ -259,7 +245,7 @@ pub fn run_climb<'py>(
     d.set_item("success", r.success)?;
     d.set_item("failure", r.failure.as_deref())?;
     d.set_item("time_s", r.time_s)?;
-    d.set_item("settle_time_s", SETTLE_STEPS * dt)?;
+    d.set_item("settle_time_s", SETTLE_STEPS as f64 * dt)?;
     d.set_item("control_period_s", dt)?;
     d.set_item("energy_j", e.total_j)?;
     d.set_item("energy_mech_j", e.mech_j)?;
