@@ -225,7 +225,8 @@ impl Default for SimConfig {
     }
 }
 
-fn positive(src: &str, field: &str, v: f64) -> Result<()> {
+/// `v` must be finite and > 0; else a config error naming `field`.
+pub(crate) fn positive(src: &str, field: &str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -237,7 +238,8 @@ fn positive(src: &str, field: &str, v: f64) -> Result<()> {
     }
 }
 
-fn non_negative(src: &str, field: &str, v: f64) -> Result<()> {
+/// `v` must be finite and >= 0; else a config error naming `field`.
+pub(crate) fn non_negative(src: &str, field: &str, v: f64) -> Result<()> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
@@ -258,7 +260,21 @@ pub fn parse_yaml<T: DeserializeOwned>(text: &str, source_name: &str) -> Result<
     })
 }
 
-fn read_file(path: &Path) -> Result<String> {
+/// `v` must be finite and in `(lo, hi]`; else a config error naming `field`.
+pub(crate) fn in_range(src: &str, field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if v.is_finite() && v > lo && v <= hi {
+        Ok(())
+    } else {
+        Err(Error::config(
+            src,
+            field,
+            format!("must be in ({lo}, {hi}], got {v}"),
+        ))
+    }
+}
+
+/// A text file's contents; an I/O error names the path.
+pub(crate) fn read_file(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
         message: e.to_string(),

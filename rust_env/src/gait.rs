@@ -13,7 +13,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::config::parse_yaml;
+use crate::config::{in_range, parse_yaml, read_file};
 use crate::error::{Error, Result};
 use crate::stance::{margin_without_leg, MoveRunner};
 
@@ -111,11 +111,7 @@ impl GaitParams {
     /// Load and validate a gait YAML file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_yaml(&text, &path.display().to_string())
+        Self::from_yaml(&read_file(path)?, &path.display().to_string())
     }
 
     /// Parse and validate gait YAML text.
@@ -153,9 +149,7 @@ impl GaitParams {
             ("min_supported_track_m", p.min_supported_track_m, 0.0, 1.0),
             ("front_lift_margin_m", p.front_lift_margin_m, -1e-12, 0.2),
         ] {
-            if !(v.is_finite() && v > lo && v <= hi) {
-                return bad(field, v, &format!("in ({lo}, {hi}]"));
-            }
+            in_range(source_name, field, v, lo, hi)?;
         }
         if !p.min_stability_margin_m.is_finite() || p.min_stability_margin_m < 0.0 {
             return bad("min_stability_margin_m", p.min_stability_margin_m, ">= 0");

@@ -38,7 +38,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::parse_yaml;
+use crate::config::{non_negative, parse_yaml, positive, read_file};
 use crate::energy::SlidingEnergyWindow;
 use crate::error::{Error, Result};
 
@@ -50,37 +50,6 @@ const TIME_EPS_S: f64 = 1e-9;
 
 /// Largest allowed mismatch between a point's `rise_m` and `rise_ht × h_t_m` (m).
 const RISE_TOL_M: f64 = 1e-6;
-
-fn finite_positive(src: &str, field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::config(
-            src,
-            field,
-            format!("must be a finite number > 0, got {v}"),
-        ))
-    }
-}
-
-fn finite_non_negative(src: &str, field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::config(
-            src,
-            field,
-            format!("must be a finite number >= 0, got {v}"),
-        ))
-    }
-}
-
-fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })
-}
 
 // ---------------------------------------------------------------------------------------
 // E_W: the walking energy table
@@ -139,7 +108,7 @@ impl WalkingEnergyTable {
     /// Load and validate a table YAML file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = read_text(path)?;
+        let text = read_file(path)?;
         Self::from_yaml(&text, &path.display().to_string())
     }
 
@@ -169,7 +138,7 @@ impl WalkingEnergyTable {
     /// `points[2].rise_m`.
     pub fn validate(&self, source_name: &str) -> Result<()> {
         let src = source_name;
-        finite_positive(src, "h_t_m", self.h_t_m)?;
+        positive(src, "h_t_m", self.h_t_m)?;
         if self.points.len() < 2 {
             return Err(Error::config(
                 src,
@@ -181,9 +150,9 @@ impl WalkingEnergyTable {
             ));
         }
         for (i, p) in self.points.iter().enumerate() {
-            finite_non_negative(src, &format!("points[{i}].rise_ht"), p.rise_ht)?;
-            finite_non_negative(src, &format!("points[{i}].rise_m"), p.rise_m)?;
-            finite_non_negative(
+            non_negative(src, &format!("points[{i}].rise_ht"), p.rise_ht)?;
+            non_negative(src, &format!("points[{i}].rise_m"), p.rise_m)?;
+            non_negative(
                 src,
                 &format!("points[{i}].energy_j_per_m"),
                 p.energy_j_per_m,
@@ -288,7 +257,7 @@ impl ModeSwitchParams {
     /// Load and validate a parameter YAML file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = read_text(path)?;
+        let text = read_file(path)?;
         Self::from_yaml(&text, &path.display().to_string())
     }
 
@@ -302,12 +271,12 @@ impl ModeSwitchParams {
     /// Check every value; errors are [`Error::Config`] naming the field.
     pub fn validate(&self, source_name: &str) -> Result<()> {
         let src = source_name;
-        finite_positive(src, "threshold_factor", self.threshold_factor)?;
-        finite_non_negative(src, "window_s", self.window_s)?;
-        finite_positive(src, "energy_window_s", self.energy_window_s)?;
-        finite_positive(src, "walk_distance_m", self.walk_distance_m)?;
-        finite_non_negative(src, "min_rise_m", self.min_rise_m)?;
-        finite_non_negative(src, "cooldown_s", self.cooldown_s)
+        positive(src, "threshold_factor", self.threshold_factor)?;
+        non_negative(src, "window_s", self.window_s)?;
+        positive(src, "energy_window_s", self.energy_window_s)?;
+        positive(src, "walk_distance_m", self.walk_distance_m)?;
+        non_negative(src, "min_rise_m", self.min_rise_m)?;
+        non_negative(src, "cooldown_s", self.cooldown_s)
     }
 }
 

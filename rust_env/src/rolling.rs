@@ -32,7 +32,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::config::parse_yaml;
+use crate::config::{in_range, parse_yaml, read_file};
 use crate::error::{Error, Result};
 use crate::kinematics::LegKinematics;
 use crate::sim::{EnergyState, Simulation, State, N_JOINTS};
@@ -69,11 +69,7 @@ impl RollParams {
     /// Load and validate a rolling YAML file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_yaml(&text, &path.display().to_string())
+        Self::from_yaml(&read_file(path)?, &path.display().to_string())
     }
 
     /// Parse and validate rolling YAML text.
@@ -99,13 +95,7 @@ impl RollParams {
             ("stall_window_s", p.stall_window_s, 0.0, 30.0),
             ("stall_min_progress_m", p.stall_min_progress_m, 0.0, 1.0),
         ] {
-            if !(v.is_finite() && v > lo && v <= hi) {
-                return Err(Error::config(
-                    source_name,
-                    field,
-                    format!("must be in ({lo}, {hi}], got {v}"),
-                ));
-            }
+            in_range(source_name, field, v, lo, hi)?;
         }
         if p.trigger_distance_m >= p.lookahead_m {
             return Err(Error::config(

@@ -17,7 +17,7 @@ use rapier3d::math::{Pose, Real, Rotation, Vector};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{urdf_rs, UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use crate::config::{JointModel, MotorModel, RobotConfig, SimConfig};
+use crate::config::{read_file, JointModel, MotorModel, RobotConfig, SimConfig};
 use crate::energy::{EnergyMeter, MotorElectrical};
 use crate::error::{Error, Result};
 use crate::stability::stability_margin;
@@ -263,10 +263,7 @@ impl Simulation {
     /// Build a simulation from a robot and a simulation config, reset with seed 0.
     pub fn new(robot_cfg: RobotConfig, sim_cfg: SimConfig) -> Result<Self> {
         let urdf_path = robot_cfg.urdf_path();
-        let text = std::fs::read_to_string(&urdf_path).map_err(|e| Error::Io {
-            path: urdf_path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let text = read_file(&urdf_path)?;
         let urdf = urdf_rs::read_from_string(&text).map_err(|e| Error::Urdf {
             path: urdf_path.display().to_string(),
             message: e.to_string(),
