@@ -49,7 +49,7 @@ use crate::error::{Error, Result};
 use crate::gait::GaitParams;
 use crate::sim::{EnergyState, Simulation, N_JOINTS};
 use crate::stability::stability_margin;
-use crate::stance::{MoveRunner, TracePoint};
+use crate::stance::{MoveRunner, StepHook, TracePoint};
 use crate::terrain::{StairsSpec, TerrainKind};
 
 /// Half the body's length, width and height (m); `configs/robot/cricket.urdf`'s body box.
@@ -141,8 +141,14 @@ impl<'a> Climber<'a> {
     /// Start on a simulation whose robot stands in the walking posture; the planned feet are
     /// where the tracks are now.
     pub fn new(sim: &'a mut Simulation, params: GaitParams) -> Result<Self> {
-        let track_r = sim.robot_config().h_t_m / 2.0;
         let top_z = sim.terrain().top_z_m;
+        Self::with_top(sim, params, top_z)
+    }
+
+    /// [`Climber::new`] toward a level at height `top_z` instead of the terrain's top (an
+    /// obstacle of a course).
+    pub fn with_top(sim: &'a mut Simulation, params: GaitParams, top_z: f64) -> Result<Self> {
+        let track_r = sim.robot_config().h_t_m / 2.0;
         let mut r = MoveRunner::new(sim, params.max_joint_acc_rad_s2).with_trace();
         r.belt_hold_gain = params.belt_hold_gain;
         let track_len = r.legs.legs[0].dh[3].a;
@@ -674,6 +680,12 @@ impl<'a> Climber<'a> {
     /// lift, with an error naming the leg, if it is below `min_stability_margin_m`), then
     /// lift, move forward and put down. Returns whether the leg moved.
     fn step_to(&mut self, leg: usize, lo: f64, hi: f64, want: f64) -> Result<bool> {
+        self.r.clock.leg = Some(leg);
+        self.r.clock.loops += 1;
+        if let Some(h) = self.r.hook.as_mut() {
+            h.loop_start(self.r.sim, leg, &mut self.p)?;
+            self.r.max_joint_acc = self.p.max_joint_acc_rad_s2;
+        }
         let need = self.p.min_stability_margin_m;
         let name = self.r.legs.legs[leg].name.clone();
         let Some(mut plan) = self.plan_step(leg, lo, hi, want) else {
@@ -878,6 +890,21 @@ impl<'a> Climber<'a> {
         ))
     }
 
+    /// Let `hook` carry out every control step and see every movement loop start.
+    pub fn set_hook(&mut self, hook: Box<dyn StepHook + 'a>) {
+        self.r.hook = Some(hook);
+    }
+
+    /// Whether the track of `leg` rests on the top level.
+    pub fn leg_on_top(&self, leg: usize) -> bool {
+        self.on_top(leg)
+    }
+
+    /// The gait parameters in force.
+    pub fn params(&self) -> &GaitParams {
+        &self.p
+    }
+
     /// The moves' bookkeeping.
     pub fn runner(&self) -> &MoveRunner<'a> {
         &self.r
@@ -903,12 +930,23 @@ pub fn stairs_climb_setup(
     config_dir: &Path,
     stairs: StairsSpec,
 ) -> Result<(Simulation, GaitParams)> {
+    stairs_climb_setup_with(config_dir, stairs, |_, _| {})
+}
+
+/// [`stairs_climb_setup`], with `tweak` changing the robot and sim configs before the
+/// simulation is built (the environments' domain randomisation).
+pub fn stairs_climb_setup_with(
+    config_dir: &Path,
+    stairs: StairsSpec,
+    tweak: impl FnOnce(&mut RobotConfig, &mut SimConfig),
+) -> Result<(Simulation, GaitParams)> {
     let mut robot = RobotConfig::from_file(config_dir.join("robot").join("cricket.yaml"))?;
     let gait = GaitParams::from_file(config_dir.join("gait").join("climb.yaml"))?;
     robot.initial_posture_fl = gait.climb_posture_fl;
     let mut cfg = SimConfig::from_file(config_dir.join("sim.yaml"))?;
     cfg.start_xy_m = [stairs.run_in_m - START_BEFORE_RISER_M, 0.0];
     cfg.terrain = TerrainKind::Stairs(stairs);
+    tweak(&mut robot, &mut cfg);
     Ok((Simulation::new(robot, cfg)?, gait))
 }
 
@@ -940,6 +978,7 @@ pub fn run_climb(
     let min_margin_m = c.runner().min_margin_m;
     let body_contact_steps = c.runner().body_contact_steps;
     let trace = c.take_trace();
+    drop(c);
     let mut phase_time_s = [0.0; 3];
     let dt = sim.sim_config().control_period_s();
     for p in &trace {
@@ -960,4 +999,50 @@ pub fn run_climb(
         phase_time_s,
         trace,
     })
+}
+
+/// The walking-energy table of the mode switch (Fig. 7's "knowledge"): the scripted climb's
+/// energy per metre (eq. 8) on one step of each rise in `rises_ht`, from the configs in
+/// `config_dir`. A climb that fails still gives the energy per metre of the walking it did
+/// before it stopped; the table's `source` names every rise whose climb failed.
+pub fn build_walking_table(
+    config_dir: &Path,
+    rises_ht: &[f64],
+    max_cycles: usize,
+) -> Result<crate::mode_switch::WalkingEnergyTable> {
+    let mut points = Vec::with_capacity(rises_ht.len());
+    let mut failed = Vec::new();
+    let mut h_t = 0.0;
+    for &rise_ht in rises_ht {
+        let stairs = StairsSpec {
+            rise_ht,
+            ..StairsSpec::default()
+        };
+        let (mut sim, gait) = stairs_climb_setup(config_dir, stairs)?;
+        h_t = sim.robot_config().h_t_m;
+        let rep = run_climb(&mut sim, &gait, max_cycles)?;
+        let e = &rep.energy;
+        if e.distance_m.is_nan() || e.distance_m <= 0.0 {
+            return Err(Error::invalid(
+                "rises_ht",
+                format!("the climb of {rise_ht} h_t did not move the body: no energy per metre"),
+            ));
+        }
+        if !rep.success {
+            failed.push(format!("{rise_ht}"));
+        }
+        points.push((rise_ht, e.total_j / e.distance_m));
+    }
+    let mut table = crate::mode_switch::WalkingEnergyTable::from_rises_ht(h_t, &points)?;
+    table.source = Some(format!(
+        "cargo run --release --example walking_table (scripted climb, configs/gait/climb.yaml, \
+         {max_cycles} cycles at most); climbs that failed before the top, so E_W is the energy \
+         per metre of the walking they did: {}",
+        if failed.is_empty() {
+            "none".to_string()
+        } else {
+            failed.join(", ")
+        }
+    ));
+    Ok(table)
 }

@@ -227,6 +227,15 @@ impl EnergyMeter {
         step
     }
 
+    /// (K_t, R_a) of the 16 joint motors, then the 4 track motors.
+    pub fn motor_constants(&self) -> Vec<(f64, f64)> {
+        self.joint_motors
+            .iter()
+            .chain(&self.track_motors)
+            .map(|m| (m.k_t, m.r_a))
+            .collect()
+    }
+
     /// Energy of each leg joint (16 entries, index `leg * 4 + j`).
     pub fn joints(&self) -> &[ActuatorEnergy] {
         &self.joints

@@ -38,6 +38,10 @@ pub enum Error {
         /// What was wrong.
         message: String,
     },
+    /// A run was stopped from outside (an environment's reset or close while a scripted gait
+    /// was running inside it); never seen by users of the environments.
+    #[error("interrupted: {0}")]
+    Interrupted(String),
     /// A file could not be read.
     #[error("cannot read {path}: {message}")]
     Io {

@@ -8,6 +8,7 @@
 pub mod climb;
 pub mod config;
 pub mod energy;
+pub mod env;
 pub mod error;
 pub mod gait;
 pub mod kinematics;

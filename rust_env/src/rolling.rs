@@ -557,6 +557,19 @@ impl RollController {
     /// simulation with the interpolated joint targets and the commanded belt speed. A physics
     /// blow-up is an error.
     pub fn step<'s>(&mut self, sim: &'s mut Simulation) -> Result<&'s State> {
+        let (targets, speeds) = self.targets(sim)?;
+        let s = sim.step(&targets, &speeds)?;
+        if let Some(term) = &s.termination {
+            return Err(Error::invalid("roll", term.to_string()));
+        }
+        self.observe(s);
+        Ok(s)
+    }
+
+    /// The first half of [`RollController::step`], for callers that step the simulation
+    /// themselves: update the pairs' modes and return the joint targets and belt speeds of
+    /// the next control step. Call [`RollController::observe`] with the state after it.
+    pub fn targets(&mut self, sim: &Simulation) -> Result<([f64; N_JOINTS], [f64; 4])> {
         self.update_modes(sim)?;
         let dt = sim.sim_config().control_period_s();
         let t = sim.state().time_s + dt;
@@ -567,12 +580,13 @@ impl RollController {
                 self.targets[pair * 8..pair * 8 + 8].copy_from_slice(&q);
             }
         }
-        let targets = self.targets;
-        let s = sim.step(&targets, &[self.speed; 4])?;
-        if let Some(term) = &s.termination {
-            return Err(Error::invalid("roll", term.to_string()));
-        }
-        // Stall detection over a sliding window: neither forward progress nor a climb.
+        Ok((self.targets, [self.speed; 4]))
+    }
+
+    /// The second half of [`RollController::step`]: stall detection over a sliding window
+    /// (neither forward progress nor a climb), from the state after the step.
+    pub fn observe(&mut self, s: &State) {
+        let dt = s.time_s - self.history.back().map_or(s.time_s, |h| h.0);
         let progress = self.progress_m(s);
         let z = s.body_pos[2];
         self.history.push_back((s.time_s, progress, z));
@@ -593,7 +607,6 @@ impl RollController {
             && s.time_s - t0 >= self.params.stall_window_s - 0.5 * dt
             && (progress - p0) * self.speed.signum() < min
             && z - z0 < min;
-        Ok(s)
     }
 
     /// Whether all four tracks rest on terrain higher than where the roll started (by more than

@@ -199,7 +199,15 @@ pub struct State {
     pub energy: EnergyState,
     /// Set when the episode ended by a physics blow-up.
     pub termination: Option<Termination>,
+    /// What the energy meter integrated in the last control step, one row of
+    /// [`ACTUATOR_LOG_WIDTH`] values per physics step: τ of the 16 joints, their θ̇, τ of the
+    /// 4 track motors, their pulley speeds ω. Empty unless [`Simulation::set_actuator_log`]
+    /// turned it on (for checking eq. 8 from outside).
+    pub actuator_log: Vec<f64>,
 }
+
+/// Values per physics step in [`State::actuator_log`]: 16 τ, 16 θ̇, 4 track τ, 4 track ω.
+pub const ACTUATOR_LOG_WIDTH: usize = 2 * N_JOINTS + 2 * N_TRACKS;
 
 #[derive(Clone, Debug)]
 struct JointInfo {
@@ -237,6 +245,8 @@ pub struct Simulation {
     finished: bool,
     /// Integral terms of the joint controllers (N·m).
     joint_integral: [f64; N_JOINTS],
+    /// Fill [`State::actuator_log`].
+    log_actuators: bool,
 }
 
 fn v3(v: Vector) -> [f64; 3] {
@@ -321,6 +331,7 @@ impl Simulation {
             state: State::default(),
             finished: false,
             joint_integral: [0.0; N_JOINTS],
+            log_actuators: false,
         };
         sim.reset(0, None)?;
         Ok(sim)
@@ -358,6 +369,17 @@ impl Simulation {
     /// Names of the 16 joints in API order.
     pub fn joint_names(&self) -> Vec<String> {
         self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// Record what the energy meter integrates, per physics step, in [`State::actuator_log`].
+    pub fn set_actuator_log(&mut self, on: bool) {
+        self.log_actuators = on;
+    }
+
+    /// The electrical constants (K_t, R_a) the energy meter uses for the 16 joints then the 4
+    /// track motors, in that order (as in [`State::actuator_log`]).
+    pub fn motor_constants(&self) -> Vec<(f64, f64)> {
+        self.meter.motor_constants()
     }
 
     /// Pin the body in place (for tests that hold the robot in the air): the body becomes a
@@ -823,6 +845,8 @@ impl Simulation {
         let mut track_tau_sum = [0.0; N_TRACKS];
         let mut forces_sum = [TrackContactForces::default(); N_TRACKS];
         let mut done_substeps = 0usize;
+        let mut log = std::mem::take(&mut self.state.actuator_log);
+        log.clear();
         for _ in 0..self.sim_cfg.substeps {
             for (_, h) in &self.links {
                 let rb = &mut self.world.bodies[*h];
@@ -867,6 +891,12 @@ impl Simulation {
                 [v.x as f64, v.y as f64],
                 [p.x as f64, p.y as f64],
             );
+            if self.log_actuators {
+                log.extend_from_slice(&tau);
+                log.extend_from_slice(&qd_all);
+                log.extend_from_slice(&track_tau);
+                log.extend_from_slice(&track_omega);
+            }
             e_mech += sample.mech_j;
             e_heat += sample.heat_j;
             e_step += sample.mech_j + sample.heat_j;
@@ -900,6 +930,7 @@ impl Simulation {
         }
         self.state.steps += 1;
         self.read_state(e_step, e_mech, e_heat, max_pen, max_sep);
+        self.state.actuator_log = log;
         Ok(&self.state)
     }
 

@@ -11,8 +11,9 @@
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
+use crate::gait::GaitParams;
 use crate::kinematics::LegKinematics;
-use crate::sim::{Simulation, State, Termination, N_JOINTS};
+use crate::sim::{Simulation, State, Termination, N_JOINTS, N_TRACKS};
 use crate::stability::margin_without;
 use crate::trajectory::{JointLimits, JointPoint, JointTrajectory};
 
@@ -93,6 +94,45 @@ impl Stance {
 }
 
 /// Carries out stance-to-stance moves on a simulation.
+/// Where a scripted move is in the gait, for whoever carries out its control steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GaitClock {
+    /// Gait phase label (0 = none; the climb uses 1-3).
+    pub phase: u8,
+    /// The leg whose movement loop is running (0..4: fl, fr, rl, rr), if any.
+    pub leg: Option<usize>,
+    /// Movement loops started since the gait began.
+    pub loops: usize,
+    /// Fraction (0..1] of the current move done after this control step.
+    pub move_fraction: f64,
+}
+
+/// Who carries out the control steps of scripted moves: by default the runner calls
+/// `sim.step(q, speeds)`; an environment puts a hook here that adds a learned residual to
+/// the gait's targets, or hands control to an agent between movement loops.
+pub trait StepHook {
+    /// Advance `sim` one control step toward the gait's joint targets `q` and belt speeds
+    /// `speeds`. An error stops the move, and with it the gait.
+    fn step(
+        &mut self,
+        sim: &mut Simulation,
+        q: &[f64; N_JOINTS],
+        speeds: &[f64; N_TRACKS],
+        clock: &GaitClock,
+    ) -> Result<()>;
+
+    /// Called before each movement loop (one leg's step) with the gait parameters, which the
+    /// hook may change for that loop. An error stops the gait.
+    fn loop_start(
+        &mut self,
+        _sim: &Simulation,
+        _leg: usize,
+        _params: &mut GaitParams,
+    ) -> Result<()> {
+        Ok(())
+    }
+}
+
 pub struct MoveRunner<'a> {
     /// The simulation.
     pub sim: &'a mut Simulation,
@@ -116,6 +156,10 @@ pub struct MoveRunner<'a> {
     /// `track_speeds` minus this times how far it has crept since the runner started, so a
     /// planted track does not creep under the horizontal loads of walking. 0 turns it off.
     pub belt_hold_gain: f64,
+    /// Who steps the simulation (see [`StepHook`]); `None` calls `sim.step` directly.
+    pub hook: Option<Box<dyn StepHook + 'a>>,
+    /// The gait's position, passed to the hook.
+    pub clock: GaitClock,
     belt_travel_m: [f64; 4],
 }
 
@@ -153,6 +197,8 @@ impl<'a> MoveRunner<'a> {
             phase: 0,
             trace: None,
             belt_hold_gain: 0.0,
+            hook: None,
+            clock: GaitClock::default(),
             belt_travel_m: [0.0; 4],
         }
     }
@@ -212,7 +258,15 @@ impl<'a> MoveRunner<'a> {
             let speeds: [f64; 4] = std::array::from_fn(|i| {
                 self.track_speeds[i] - self.belt_hold_gain * self.belt_travel_m[i]
             });
-            let s = self.sim.step(&q, &speeds)?;
+            let s = match self.hook.as_mut() {
+                Some(h) => {
+                    self.clock.phase = self.phase;
+                    self.clock.move_fraction = k as f64 / n as f64;
+                    h.step(self.sim, &q, &speeds, &self.clock)?;
+                    self.sim.state()
+                }
+                None => self.sim.step(&q, &speeds)?,
+            };
             for (travel, (v, cmd)) in self
                 .belt_travel_m
                 .iter_mut()

@@ -1,0 +1,2 @@
+# CricketModeSwitch-v0: everything is in common.yaml; put task-specific overrides here.
+{}

@@ -1,0 +1,2 @@
+# CricketStairs-v0: everything is in common.yaml; put task-specific overrides here.
+{}

@@ -1,0 +1,137 @@
+//! The environments' core (rust_env/src/env): spaces, determinism, energy bookkeeping, the
+//! batch against single environments, errors.
+
+use std::path::PathBuf;
+
+use cricket_env::env::{ActionSpace, BatchEnv, StepOut, Task};
+
+fn dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs")
+}
+
+fn batch(task: Task, n: usize, over: &str) -> BatchEnv {
+    let over: serde_yaml::Value = serde_yaml::from_str(over).unwrap();
+    BatchEnv::new(task, &dir(), &over, n, None, false).unwrap()
+}
+
+fn run(
+    env: &mut BatchEnv,
+    seeds: &[u64],
+    steps: usize,
+    action: impl Fn(usize, usize) -> f64,
+) -> Vec<Vec<StepOut>> {
+    let dim = env.action_space().dim();
+    let first: Vec<StepOut> = env
+        .reset(&seeds.iter().map(|&s| Some(s)).collect::<Vec<_>>())
+        .unwrap()
+        .into_iter()
+        .map(|(_, o)| o)
+        .collect();
+    let mut all = vec![first];
+    for k in 0..steps {
+        let a: Vec<f64> = (0..env.len() * dim).map(|i| action(k, i % dim)).collect();
+        let out = env.step(&a).unwrap();
+        let done = out.iter().any(|o| o.terminated || o.truncated);
+        all.push(out);
+        if done {
+            break;
+        }
+    }
+    all
+}
+
+#[test]
+fn stairs_residual_steps_deterministically_and_counts_energy() {
+    let mut env = batch(Task::Stairs, 2, "{}");
+    assert_eq!(env.action_space(), ActionSpace::Box(20));
+    let wiggle = |k: usize, i: usize| (0.3 * ((k * 7 + i) as f64).sin()).clamp(-1.0, 1.0);
+    let a = run(&mut env, &[3, 3], 150, wiggle);
+    for step in &a {
+        assert_eq!(step[0].obs.len(), env.obs_dim());
+        // Same seed, same actions: identical observations in both environments.
+        assert_eq!(step[0].obs, step[1].obs);
+        assert!(step[0].obs.iter().all(|x| x.is_finite()));
+    }
+    let sum: f64 = a[1..]
+        .iter()
+        .map(|s| s[0].info.value("step_energy_j").unwrap())
+        .sum();
+    let last = &a.last().unwrap()[0].info;
+    let total = last.value("energy_j").unwrap();
+    assert!(total > 1.0, "the gait spends energy: {total}");
+    assert!(
+        (sum - total).abs() <= 1e-9 * total.max(1.0),
+        "{sum} vs {total}"
+    );
+    // A second batch from the same seeds repeats the first exactly.
+    let mut env2 = batch(Task::Stairs, 1, "{}");
+    let b = run(&mut env2, &[3], 150, wiggle);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x[0].obs, y[0].obs);
+        assert_eq!(x[0].reward, y[0].reward);
+    }
+}
+
+#[test]
+fn bad_actions_are_errors_naming_the_action() {
+    let mut env = batch(Task::Stairs, 1, "{residual: false}");
+    env.reset(&[Some(0)]).unwrap();
+    let e = env.step(&[0.0; 19]).unwrap_err().to_string();
+    assert!(e.contains("action") && e.contains("20"), "{e}");
+    let mut a = [0.0; 20];
+    a[4] = f64::NAN;
+    let e = env.step(&a).unwrap_err().to_string();
+    assert!(e.contains("element 4"), "{e}");
+    // The environment still works after a refused action.
+    env.step(&[0.0; 20]).unwrap();
+}
+
+#[test]
+fn truncation_and_auto_reset() {
+    let over: serde_yaml::Value = serde_yaml::from_str("{residual: false}").unwrap();
+    let mut env = BatchEnv::new(Task::Stairs, &dir(), &over, 1, Some(5), true).unwrap();
+    env.reset(&[Some(1)]).unwrap();
+    for k in 1..=5 {
+        let o = env.step(&[0.0; 20]).unwrap().remove(0);
+        assert_eq!(o.truncated, k == 5);
+        assert_eq!(o.final_obs.is_some(), k == 5);
+    }
+    // The new episode runs.
+    let o = env.step(&[0.0; 20]).unwrap().remove(0);
+    assert!(!o.truncated);
+}
+
+#[test]
+fn gait_tune_runs_loops() {
+    let mut env = batch(Task::GaitTune, 1, "{}");
+    assert_eq!(env.action_space(), ActionSpace::Box(4));
+    let a = run(&mut env, &[0], 6, |_, _| 0.0);
+    assert!(a.len() >= 2);
+    for s in &a[1..] {
+        let i = &s[0].info;
+        assert!(i.value("loop_energy_j").unwrap() >= 0.0);
+        assert!(s[0].reward.is_finite());
+    }
+}
+
+#[test]
+fn mode_switch_rolls_walks_and_counts_switches() {
+    let mut env = batch(Task::ModeSwitch, 1, "{decision_period_s: 0.5}");
+    assert_eq!(env.action_space(), ActionSpace::Discrete(2));
+    // Roll for 4 s: the body advances at about the commanded speed.
+    let a = run(&mut env, &[5], 8, |_, _| 0.0);
+    let i = &a.last().unwrap()[0].info;
+    assert!(
+        i.value("progress_m").unwrap() > 0.3,
+        "{:?}",
+        i.value("progress_m")
+    );
+    assert_eq!(i.value("switches").unwrap(), 0.0);
+    assert_eq!(i.value("mode").unwrap(), 0.0);
+    // Then walk: one switch, the walking mode is reported, and a bad action is refused.
+    let o = env.step(&[1.0]).unwrap().remove(0);
+    assert_eq!(o.info.value("mode").unwrap(), 1.0);
+    assert_eq!(o.info.value("switches").unwrap(), 1.0);
+    let e = env.step(&[2.0]).unwrap_err().to_string();
+    assert!(e.contains("[0, 2)"), "{e}");
+}
