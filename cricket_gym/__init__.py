@@ -1,5 +1,10 @@
 """cricket-gym: a leg-tracked quadruped robot (the Cricket) on stairs, simulated with rapier3d.
 
+Importing the package registers its Gymnasium environments under the ``cricket_gym/``
+namespace: ``CricketStairs-v0``, ``CricketGaitTune-v0`` and ``CricketModeSwitch-v0``
+(``gymnasium.make("cricket_gym/CricketStairs-v0")``; ``gymnasium.make_vec`` gives the native
+Rust vector environment; :class:`cricket_gym.sb3.CricketVecEnv` is the same for SB3).
+
 The simulation core is the Rust extension :mod:`cricket_gym._core`. This package adds the
 location of the configuration files: :data:`CONFIG_DIR` is ``$CRICKET_GYM_CONFIG_DIR`` when
 set, else the repository's ``configs/`` folder next to this package (``../configs`` from
@@ -28,6 +33,7 @@ from ._core import (
 
 __all__ = [
     "CONFIG_DIR",
+    "ENV_IDS",
     "N_JOINTS",
     "N_TRACKS",
     "ConfigError",
@@ -42,6 +48,44 @@ __all__ = [
 ]
 
 __version__: str = _core.__version__
+
+#: (id, environment class, vector entry point, time limit in steps).
+ENV_IDS: tuple[tuple[str, str, str, int], ...] = (
+    (
+        "cricket_gym/CricketStairs-v0",
+        "cricket_gym.envs.stairs:CricketStairsEnv",
+        "cricket_gym.vector:stairs_vector_env",
+        3000,  # 60 s of 50 Hz control: the scripted 1 h_t climb takes about 40 s
+    ),
+    (
+        "cricket_gym/CricketGaitTune-v0",
+        "cricket_gym.envs.gait_tune:CricketGaitTuneEnv",
+        "cricket_gym.vector:gait_tune_vector_env",
+        200,  # movement loops: a climb takes 20-80
+    ),
+    (
+        "cricket_gym/CricketModeSwitch-v0",
+        "cricket_gym.envs.mode_switch:CricketModeSwitchEnv",
+        "cricket_gym.vector:mode_switch_vector_env",
+        150,  # 1 s decisions: the 12 m course takes about 60 s of rolling
+    ),
+)
+
+
+def _register() -> None:
+    import gymnasium
+
+    for env_id, entry, vector_entry, steps in ENV_IDS:
+        if env_id not in gymnasium.registry:
+            gymnasium.register(
+                id=env_id,
+                entry_point=entry,
+                vector_entry_point=vector_entry,
+                max_episode_steps=steps,
+            )
+
+
+_register()
 
 
 def default_config_dir() -> Path:

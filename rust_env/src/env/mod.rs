@@ -24,6 +24,9 @@ use crate::sim::Simulation;
 use crate::terrain::TerrainBox;
 use worker::{Cmd, Reply, Worker};
 
+/// Every observation entry is clipped to ±this (the observation spaces' bounds).
+pub const OBS_BOUND: f32 = 100.0;
+
 /// What a step reports besides the observation and reward.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Info {

@@ -309,14 +309,7 @@ impl Tracker {
                 ("energy_heat_j", e.heat_j - self.e0.heat_j),
                 ("step_energy_j", e.step_j),
                 ("distance_m", distance_m),
-                (
-                    "energy_per_m",
-                    if distance_m > 0.0 {
-                        energy_j / distance_m
-                    } else {
-                        f64::NAN
-                    },
-                ),
+                ("energy_per_m", per_m(energy_j, distance_m)),
                 ("progress_m", s.body_pos[0] - self.x_start()),
                 ("stability_margin_m", s.stability_margin_m),
                 ("min_stability_margin_m", self.min_margin),
@@ -345,6 +338,18 @@ impl Tracker {
 
     fn x_start(&self) -> f64 {
         self.x0
+    }
+}
+
+/// Energy per metre (eq. 8) for the info dicts: infinite when energy was spent without
+/// moving, 0 when neither happened (never NaN, so that infos compare equal).
+fn per_m(energy_j: f64, distance_m: f64) -> f64 {
+    if distance_m > 0.0 {
+        energy_j / distance_m
+    } else if energy_j > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
     }
 }
 
@@ -812,12 +817,18 @@ impl Switcher<'_> {
             .max(0.0)
     }
 
-    fn obs(&self, s: &State) -> Vec<f32> {
-        let e_r = if self.window.distance_m() > 1e-3 {
-            self.window.energy_per_m()
-        } else {
+    /// E_R, the rolling energy per metre over the sliding window (0 until it has samples).
+    fn e_r(&self) -> f64 {
+        let e = self.window.energy_per_m();
+        if e.is_nan() {
             0.0
-        };
+        } else {
+            e
+        }
+    }
+
+    fn obs(&self, s: &State) -> Vec<f32> {
+        let e_r = self.e_r();
         let e_w = self.table.predict(self.rise_ahead(s));
         let fwd = body_rot(s) * Vector3::x();
         let speed = Vector3::from(s.body_linvel).dot(&fwd);
@@ -843,7 +854,7 @@ impl Switcher<'_> {
         info.values.extend([
             ("period_energy_j", e),
             ("period_distance_m", d),
-            ("rolling_energy_per_m", self.window.energy_per_m()),
+            ("rolling_energy_per_m", self.e_r()),
             (
                 "walking_energy_per_m",
                 self.table.predict(self.rise_ahead(s)),

@@ -52,8 +52,11 @@ pub(crate) struct Ctx {
 }
 
 impl Ctx {
-    /// Answer the command that is waiting.
-    pub fn reply(&mut self, out: StepOut) {
+    /// Answer the command that is waiting (observations clipped to ±[`super::OBS_BOUND`]).
+    pub fn reply(&mut self, mut out: StepOut) {
+        for x in &mut out.obs {
+            *x = x.clamp(-super::OBS_BOUND, super::OBS_BOUND);
+        }
         self.send(Reply::Out(Box::new(out)));
     }
 

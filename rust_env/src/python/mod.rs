@@ -6,6 +6,7 @@
 //! `CricketGymError("internal error: ...")` instead of aborting.
 
 mod convert;
+mod envs;
 mod errors;
 mod scripted;
 
@@ -306,6 +307,12 @@ impl PySimulation {
         Ok(list)
     }
 
+    /// (K_t, R_a) of the 16 joint motors, then the 4 track motors, as the energy meter uses
+    /// them (eqs. 5-6).
+    fn motor_constants(&self) -> Vec<(f64, f64)> {
+        self.inner.motor_constants()
+    }
+
     /// The sim config in force, as YAML text (parseable by `sim_config=`).
     fn sim_config_yaml(&self, py: Python<'_>) -> PyResult<String> {
         serde_yaml::to_string(self.inner.sim_config())
@@ -341,6 +348,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySimulation>()?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     scripted::register(m)?;
+    envs::register(m)?;
     for k in ErrorKind::ALL {
         m.add(k.name(), k.type_object(py)?)?;
     }

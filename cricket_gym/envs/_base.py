@@ -1,0 +1,313 @@
+"""What the three environments share: keyword arguments, spaces, stepping and rendering.
+
+Each environment is a batch of one :class:`cricket_gym._core.BatchEnv`: the simulation,
+observation, reward and termination live in Rust (``rust_env/src/env/``); this class turns
+keyword arguments into config overrides, checks actions, and draws frames.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from .. import _core
+from .._core import ConfigError, InvalidInputError
+
+Obs = npt.NDArray[np.float32]
+
+#: Domain randomisation used by ``domain_randomization=True``: relative scales drawn at reset.
+#: ASSUMPTION: ±10 % mass and motor constants, ±20 % friction, the ranges legged_gym uses for
+#: friction and roughly its added-mass range relative to the Cricket's 14 kg.
+DEFAULT_RANDOMIZATION: dict[str, list[float]] = {
+    "mass_scale": [0.9, 1.1],
+    "friction_scale": [0.8, 1.2],
+    "motor_scale": [0.9, 1.1],
+}
+
+
+def _config_dir(config_dir: str | os.PathLike[str] | None) -> Path:
+    from .. import CONFIG_DIR
+
+    d = Path(config_dir) if config_dir is not None else CONFIG_DIR
+    if not (d / "env" / "common.yaml").is_file():
+        raise FileNotFoundError(
+            f"cricket-gym configs not found at {d} (expected env/common.yaml there); install "
+            "from the repository with `pip install -e .`, set CRICKET_GYM_CONFIG_DIR, or pass "
+            "config_dir"
+        )
+    return d
+
+
+def _rise(rise: float | tuple[float, float] | list[float]) -> float | list[float]:
+    if isinstance(rise, (int, float)) and not isinstance(rise, bool):
+        value = float(rise)
+        if not (0.0 <= value <= 4.5):
+            raise ConfigError(f"rise: must be in [0, 4.5] track heights, got {rise}")
+        return value
+    if isinstance(rise, (tuple, list)) and len(rise) == 2:
+        lo, hi = (float(v) for v in rise)
+        if not (0.0 <= lo <= hi <= 4.5):
+            raise ConfigError(
+                f"rise: a (low, high) range needs 0 <= low <= high <= 4.5, got {tuple(rise)}"
+            )
+        return [lo, hi]
+    raise ConfigError(f"rise: expected a number or a (low, high) pair in h_t, got {rise!r}")
+
+
+def _overrides(config: str | os.PathLike[str] | Mapping[str, Any] | None) -> str | None:
+    if config is None:
+        return None
+    if isinstance(config, Mapping):
+        try:
+            return json.dumps(dict(config))
+        except TypeError as e:
+            raise ConfigError(f"config: not convertible to JSON: {e}") from e
+    path = Path(config)
+    if not path.is_file():
+        raise ConfigError(f"config: {path} is not a file (expected a YAML file or a mapping)")
+    return path.read_text()
+
+
+def render_frame(core: Any, index: int, title: str) -> Any:
+    """The :class:`cricket_gym.render.Frame` of environment ``index`` of a ``BatchEnv``."""
+    from ..render import Frame
+
+    d = core.render_data(index)
+    return Frame(
+        link_poses=d["link_poses"],
+        terrain_boxes=d["terrain_boxes"],
+        com=d["com"],
+        contact_points=d["contact_points"],
+        track_contact=d["track_contact"],
+        stability_margin_m=d["stability_margin_m"],
+        title=f"{title}  t = {d['time_s']:.2f} s",
+    )
+
+
+def make_core(
+    env_cls: type[CricketEnv],
+    n_envs: int,
+    max_episode_steps: int | None,
+    auto_reset: bool,
+    config_dir: str | os.PathLike[str] | None = None,
+    **kwargs: Any,
+) -> Any:
+    """A ``BatchEnv`` of ``n_envs`` environments of ``env_cls``'s task from its keyword
+    arguments (rendering arguments are the caller's)."""
+    for k in ("render_mode", "width", "height"):
+        kwargs.pop(k, None)
+    docs = env_cls.config_docs(**kwargs)
+    return _core.BatchEnv(
+        env_cls._task, str(_config_dir(config_dir)), docs, n_envs, max_episode_steps, auto_reset
+    )
+
+
+def spaces_of(core: Any) -> tuple[spaces.Box, spaces.Space[Any]]:
+    """The single-environment observation and action spaces of a ``BatchEnv``."""
+    kind, n = core.action_space
+    bound = core.obs_bound
+    obs = spaces.Box(-bound, bound, shape=(core.obs_dim,), dtype=np.float32)
+    act: spaces.Space[Any] = (
+        spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32) if kind == "box" else spaces.Discrete(n)
+    )
+    return obs, act
+
+
+class CricketEnv(gym.Env[Obs, Any], EzPickle):
+    """Base class of the cricket-gym environments (see the subclasses for their docs)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    _task: ClassVar[str]
+
+    def __init__(
+        self,
+        *,
+        rise: float | tuple[float, float] = 1.0,
+        tread_m: float | None = None,
+        n_steps: int | None = None,
+        friction: float | None = None,
+        domain_randomization: bool | Mapping[str, Any] = False,
+        config: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+        config_dir: str | os.PathLike[str] | None = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        **task_overrides: Any,
+    ) -> None:
+        EzPickle.__init__(
+            self,
+            rise=rise,
+            tread_m=tread_m,
+            n_steps=n_steps,
+            friction=friction,
+            domain_randomization=domain_randomization,
+            config=config,
+            config_dir=config_dir,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            **task_overrides,
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(
+                f"render_mode: expected one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self._width, self._height = width, height
+        docs = self.config_docs(
+            rise=rise,
+            tread_m=tread_m,
+            n_steps=n_steps,
+            friction=friction,
+            domain_randomization=domain_randomization,
+            config=config,
+            **task_overrides,
+        )
+        self._core = _core.BatchEnv(self._task, str(_config_dir(config_dir)), docs, 1)
+        self.observation_space, self.action_space = spaces_of(self._core)
+        self._obs = np.zeros((1, self._core.obs_dim), dtype=np.float32)
+        self._rew = np.zeros(1, dtype=np.float64)
+        self._term = np.zeros(1, dtype=bool)
+        self._trunc = np.zeros(1, dtype=bool)
+        self._renderer: Any = None
+        self._window: Any = None
+
+    # ----------------------------------------------------------------------------------
+    @classmethod
+    def task_overrides(cls, **task_kwargs: Any) -> dict[str, Any]:
+        """Config overrides from the subclass's own keyword arguments."""
+        if task_kwargs:
+            raise ConfigError(
+                f"{cls.__name__}(): unknown keyword argument(s) {sorted(task_kwargs)}; expected "
+                "rise, tread_m, n_steps, friction, domain_randomization, config, config_dir, "
+                "render_mode, width, height or the environment's own (see its docstring)"
+            )
+        return {}
+
+    @classmethod
+    def config_docs(
+        cls,
+        *,
+        rise: float | tuple[float, float] = 1.0,
+        tread_m: float | None = None,
+        n_steps: int | None = None,
+        friction: float | None = None,
+        domain_randomization: bool | Mapping[str, Any] = False,
+        config: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+        **task_kwargs: Any,
+    ) -> list[str]:
+        """The YAML/JSON documents merged over ``configs/env/``, in order: ``config``, then
+        the keyword arguments."""
+        over: dict[str, Any] = {"rise_ht": _rise(rise)}
+        for name, value in (("tread_m", tread_m), ("n_steps", n_steps), ("friction", friction)):
+            if value is not None:
+                over[name] = value
+        if domain_randomization is True:
+            over["randomize"] = DEFAULT_RANDOMIZATION
+        elif isinstance(domain_randomization, Mapping):
+            over["randomize"] = dict(domain_randomization)
+        elif domain_randomization is not False:
+            raise ConfigError(
+                "domain_randomization: expected True, False or a mapping of "
+                f"mass_scale/friction_scale/motor_scale ranges, got {domain_randomization!r}"
+            )
+        over.update(cls.task_overrides(**task_kwargs))
+        docs = [d for d in (_overrides(config),) if d is not None]
+        docs.append(json.dumps(over))
+        return docs
+
+    @property
+    def config_yaml(self) -> str:
+        """The resolved environment config, as YAML."""
+        return self._core.config_yaml
+
+    @property
+    def obs_names(self) -> list[str]:
+        """The name of each observation entry."""
+        return list(self._core.obs_names)
+
+    # ----------------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Obs, dict[str, Any]]:
+        """Start an episode; ``seed`` draws the rise, the randomisation and the course."""
+        super().reset(seed=seed)
+        episode_seed = int(self.np_random.integers(0, 2**63 - 1))
+        infos = self._core.reset_into([episode_seed], self._obs)
+        return self._obs[0].copy(), infos[0]
+
+    def _action_row(self, action: Any) -> npt.NDArray[np.float64]:
+        if isinstance(self.action_space, spaces.Discrete):
+            a = np.asarray(action)
+            if a.shape not in ((), (1,)) or not np.issubdtype(a.dtype, np.integer):
+                raise InvalidInputError(
+                    f"invalid input `action`: expected an integer in [0, {self.action_space.n}), "
+                    f"got {action!r}"
+                )
+            return a.reshape(1, 1).astype(np.float64)
+        a = np.asarray(action)
+        if not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+            raise InvalidInputError(
+                f"invalid input `action`: expected a float array, got dtype {a.dtype}"
+            )
+        if a.shape != self.action_space.shape:
+            raise InvalidInputError(
+                f"invalid input `action`: expected shape {self.action_space.shape}, got {a.shape}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise InvalidInputError("invalid input `action`: contains NaN or infinity")
+        return a.astype(np.float64).reshape(1, -1)
+
+    def step(self, action: Any) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
+        """One step; see the subclass for what a step is."""
+        infos = self._core.step_into(
+            self._action_row(action), self._obs, self._rew, self._term, self._trunc
+        )
+        if self.render_mode == "human":
+            self.render()
+        return (
+            self._obs[0].copy(),
+            float(self._rew[0]),
+            bool(self._term[0]),
+            bool(self._trunc[0]),
+            infos[0],
+        )
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """``rgb_array``: an (H, W, 3) picture, side and top views; ``human``: a window."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        from ..render import HumanWindow, Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self._width, self._height)
+        frame = render_frame(self._core, 0, type(self).__name__)
+        rgb = self._renderer.render(frame)
+        if self.render_mode == "human":
+            if self._window is None:
+                self._window = HumanWindow(type(self).__name__)
+            self._window.show(rgb)
+            return None
+        return rgb
+
+    def close(self) -> None:
+        """Stop the simulation thread and close any window; safe to call twice."""
+        core = getattr(self, "_core", None)
+        if core is not None:
+            core.close()
+        for attr in ("_renderer", "_window"):
+            obj = getattr(self, attr, None)
+            if obj is not None:
+                obj.close()
+                setattr(self, attr, None)
