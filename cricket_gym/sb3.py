@@ -54,14 +54,18 @@ class CricketVecEnv(VecEnv):
         self._actions: Any = None
         self._rng = np.random.default_rng()
         self._renderer: Any = None
+        self._seeded = False
 
     def reset(self) -> npt.NDArray[np.float32]:
         """Reset every environment, with the seeds of the last ``seed()`` call if any."""
         seeds = [
-            int(s) if s is not None else int(self._rng.integers(0, 2**63 - 1))
+            int(s)
+            if s is not None
+            else (-1 if self._seeded else int(self._rng.integers(0, 2**63 - 1)))
             for s in self._seeds
         ]
         infos = self._core.reset_into(seeds, self._obs)
+        self._seeded = True
         self.reset_infos = list(infos)
         self._reset_seeds()
         self._reset_options()

@@ -72,16 +72,17 @@ class CricketVectorEnv(VectorEnv[Any, Any, Any]):
         self._term = np.zeros(num_envs, dtype=bool)
         self._trunc = np.zeros(num_envs, dtype=bool)
         self._renderer: Any = None
+        self._seeded = False
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         """Reset every environment; an int seed gives environment i the seed ``seed + i``."""
         super().reset(seed=seed if isinstance(seed, int) else None)
-        if seed is None:
-            seeds: list[int | None] = [
-                int(s) for s in self.np_random.integers(0, 2**63 - 1, size=self.num_envs)
-            ]
+        if seed is None and self._seeded:
+            seeds: list[int | None] = [-1] * self.num_envs  # next seeds of the streams
+        elif seed is None:
+            seeds = [int(s) for s in self.np_random.integers(0, 2**63 - 1, size=self.num_envs)]
         elif isinstance(seed, int):
             seeds = [seed + i for i in range(self.num_envs)]
         else:
@@ -89,9 +90,8 @@ class CricketVectorEnv(VectorEnv[Any, Any, Any]):
                 raise InvalidInputError(
                     f"invalid input `seed`: expected {self.num_envs} seeds, got {len(seed)}"
                 )
-            seeds = [
-                s if s is not None else int(self.np_random.integers(0, 2**63 - 1)) for s in seed
-            ]
+            seeds = [s if s is not None else -1 for s in seed]
+        self._seeded = True
         infos: dict[str, Any] = {}
         for i, info in enumerate(self._core.reset_into(seeds, self._obs)):
             infos = self._add_info(infos, info, i)

@@ -181,6 +181,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         self._trunc = np.zeros(1, dtype=bool)
         self._renderer: Any = None
         self._window: Any = None
+        self._seeded = False
 
     # ----------------------------------------------------------------------------------
     @classmethod
@@ -240,10 +241,20 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Obs, dict[str, Any]]:
-        """Start an episode; ``seed`` draws the rise, the randomisation and the course."""
+        """Start an episode; ``seed`` draws the rise, the randomisation and the course.
+
+        Without a seed, the episode takes the next seed of the stream the last seeded reset
+        started (as the vector environments' automatic resets do, so that a single
+        environment and a vector environment's member run the same episodes)."""
         super().reset(seed=seed)
-        episode_seed = int(self.np_random.integers(0, 2**63 - 1))
+        if seed is not None:
+            episode_seed = int(seed)
+        elif not self._seeded:
+            episode_seed = int(self.np_random.integers(0, 2**63 - 1))
+        else:
+            episode_seed = -1
         infos = self._core.reset_into([episode_seed], self._obs)
+        self._seeded = True
         return self._obs[0].copy(), infos[0]
 
     def _action_row(self, action: Any) -> npt.NDArray[np.float64]:

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use cricket_env::env::{ActionSpace, BatchEnv, StepOut, Task};
+use cricket_env::env::{ActionSpace, BatchEnv, Reset, StepOut, Task};
 
 fn dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs")
@@ -22,7 +22,7 @@ fn run(
 ) -> Vec<Vec<StepOut>> {
     let dim = env.action_space().dim();
     let first: Vec<StepOut> = env
-        .reset(&seeds.iter().map(|&s| Some(s)).collect::<Vec<_>>())
+        .reset(&seeds.iter().map(|&s| Reset::Seed(s)).collect::<Vec<_>>())
         .unwrap()
         .into_iter()
         .map(|(_, o)| o)
@@ -75,7 +75,7 @@ fn stairs_residual_steps_deterministically_and_counts_energy() {
 #[test]
 fn bad_actions_are_errors_naming_the_action() {
     let mut env = batch(Task::Stairs, 1, "{residual: false}");
-    env.reset(&[Some(0)]).unwrap();
+    env.reset(&[Reset::Seed(0)]).unwrap();
     let e = env.step(&[0.0; 19]).unwrap_err().to_string();
     assert!(e.contains("action") && e.contains("20"), "{e}");
     let mut a = [0.0; 20];
@@ -90,7 +90,7 @@ fn bad_actions_are_errors_naming_the_action() {
 fn truncation_and_auto_reset() {
     let over: serde_yaml::Value = serde_yaml::from_str("{residual: false}").unwrap();
     let mut env = BatchEnv::new(Task::Stairs, &dir(), &over, 1, Some(5), true).unwrap();
-    env.reset(&[Some(1)]).unwrap();
+    env.reset(&[Reset::Seed(1)]).unwrap();
     for k in 1..=5 {
         let o = env.step(&[0.0; 20]).unwrap().remove(0);
         assert_eq!(o.truncated, k == 5);

@@ -119,6 +119,17 @@ impl RenderData {
     }
 }
 
+/// What [`BatchEnv::reset`] does to one environment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reset {
+    /// Leave it running.
+    Keep,
+    /// A new episode from this seed.
+    Seed(u64),
+    /// A new episode from the next seed of the environment's stream.
+    Next,
+}
+
 /// N environments of one task, stepped together.
 pub struct BatchEnv {
     task: Task,
@@ -211,10 +222,11 @@ impl BatchEnv {
         self.action
     }
 
-    /// Reset the environments whose entry of `seeds` is `Some`: seed `s` starts the
-    /// episode, and the automatic resets after it draw their seeds from `s`. `None`
-    /// entries keep running. Returns one result per reset environment, in order.
-    pub fn reset(&mut self, seeds: &[Option<u64>]) -> Result<Vec<(usize, StepOut)>> {
+    /// Reset the environments whose entry of `seeds` is not [`Reset::Keep`]: a
+    /// [`Reset::Seed`] starts the episode from that seed and restarts the stream of seeds
+    /// the later resets draw from; [`Reset::Next`] takes the next seed of the stream (what
+    /// an automatic reset does). Returns one result per reset environment, in order.
+    pub fn reset(&mut self, seeds: &[Reset]) -> Result<Vec<(usize, StepOut)>> {
         if seeds.len() != self.len() {
             return Err(Error::invalid(
                 "seeds",
@@ -222,16 +234,21 @@ impl BatchEnv {
             ));
         }
         for (i, s) in seeds.iter().enumerate() {
-            if let Some(s) = s {
-                self.seed_rng[i] = ChaCha8Rng::seed_from_u64(*s);
-                // The first episode's seed is `s` itself, as a user would expect.
-                self.workers[i].send(Cmd::Reset(*s))?;
-            }
+            let seed = match *s {
+                Reset::Keep => continue,
+                Reset::Seed(s) => {
+                    self.seed_rng[i] = ChaCha8Rng::seed_from_u64(s);
+                    // The first episode's seed is `s` itself, as a user would expect.
+                    s
+                }
+                Reset::Next => self.next_seed(i),
+            };
+            self.workers[i].send(Cmd::Reset(seed))?;
         }
         let mut out = Vec::new();
         let mut first_err = None;
         for (i, s) in seeds.iter().enumerate() {
-            if s.is_some() {
+            if *s != Reset::Keep {
                 match self.workers[i].recv()? {
                     Reply::Out(o) => {
                         self.elapsed[i] = 0;
@@ -249,6 +266,10 @@ impl BatchEnv {
             Some(e) => Err(e),
             None => Ok(out),
         }
+    }
+
+    fn next_seed(&mut self, i: usize) -> u64 {
+        self.seed_rng[i].random::<u64>() >> 1
     }
 
     /// Check an action batch: `n × dim` finite numbers, or for a discrete space integers in
@@ -339,7 +360,7 @@ impl BatchEnv {
         }
         if !to_reset.is_empty() {
             for &i in &to_reset {
-                let seed = self.seed_rng[i].random::<u64>() >> 1;
+                let seed = self.next_seed(i);
                 self.workers[i].send(Cmd::Reset(seed))?;
             }
             for &i in &to_reset {
@@ -358,6 +379,21 @@ impl BatchEnv {
             }
         }
         Ok(outs)
+    }
+
+    /// Test hook: make environment `i`'s worker panic; the panic comes back as an error
+    /// and the environment needs a reset.
+    pub fn panic_for_test(&mut self, i: usize) -> Result<()> {
+        let w = self
+            .workers
+            .get(i)
+            .ok_or_else(|| Error::invalid("index", format!("must be < {}, got {i}", self.len())))?;
+        w.send(Cmd::Panic)?;
+        self.needs_reset[i] = true;
+        match w.recv()? {
+            Reply::Err(e) => Err(e),
+            _ => Err(protocol()),
+        }
     }
 
     /// What to draw for environment `i`.

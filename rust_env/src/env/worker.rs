@@ -28,6 +28,8 @@ pub(crate) enum Cmd {
     Render,
     /// End the thread.
     Close,
+    /// Test hook: panic on the worker (the panic must come back as an error reply).
+    Panic,
 }
 
 /// A worker's answer.
@@ -80,6 +82,7 @@ impl Ctx {
                     let d = RenderData::from_sim(sim);
                     self.send(Reply::Render(Box::new(d)));
                 }
+                Cmd::Panic => panic!("deliberate test panic inside an episode"),
                 other => {
                     self.pending = Some(other);
                     return Err(Error::Interrupted("reset or close".into()));
@@ -183,10 +186,7 @@ fn main_loop(mut ctx: Ctx) {
                 let err = match r {
                     Ok(Ok(())) | Ok(Err(Error::Interrupted(_))) => None,
                     Ok(Err(e)) => Some(e),
-                    Err(p) => Some(Error::invalid(
-                        "env",
-                        format!("internal error (panic): {}", panic_message(p.as_ref())),
-                    )),
+                    Err(p) => Some(panicked(p.as_ref())),
                 };
                 if let Some(e) = err {
                     if ctx.owed {
@@ -201,8 +201,20 @@ fn main_loop(mut ctx: Ctx) {
                 "step",
                 "call reset() before step() or render()",
             ))),
+            Cmd::Panic => {
+                let r = catch_unwind(|| panic!("deliberate test panic between episodes"));
+                let p = r.expect_err("panicked");
+                ctx.send(Reply::Err(panicked(p.as_ref())));
+            }
         }
     }
+}
+
+fn panicked(payload: &(dyn std::any::Any + Send)) -> Error {
+    Error::Internal(format!(
+        "panic on an environment's thread: {}",
+        panic_message(payload)
+    ))
 }
 
 /// Answer every step with `e` until a reset.
@@ -212,7 +224,7 @@ fn broken(ctx: &mut Ctx, e: Error) {
         let cmd = ctx.rx.recv().unwrap_or(Cmd::Close);
         ctx.owed = true;
         match cmd {
-            Cmd::Step(_) | Cmd::Render => ctx.send(Reply::Err(Error::invalid(
+            Cmd::Step(_) | Cmd::Render | Cmd::Panic => ctx.send(Reply::Err(Error::invalid(
                 "env",
                 format!("the episode failed ({msg}); call reset()"),
             ))),

@@ -11,7 +11,7 @@ use pyo3::types::{PyDict, PyList};
 
 use super::errors::{to_py_err, ErrorKind};
 use super::guarded;
-use crate::env::{obs_names, ActionSpace, BatchEnv, Info, RenderData, StepOut, Task};
+use crate::env::{obs_names, ActionSpace, BatchEnv, Info, RenderData, Reset, StepOut, Task};
 use crate::sim::ACTUATOR_LOG_WIDTH;
 
 /// N environments of one task (`stairs`, `gait_tune` or `mode_switch`).
@@ -248,16 +248,30 @@ impl PyBatchEnv {
         &self.config_yaml
     }
 
-    /// Reset the environments whose entry of `seeds` is an int (None leaves one running),
-    /// writing their first observations into the rows of `obs_out` (float32, n × obs_dim).
-    /// Returns one info dict per environment (None for those not reset).
+    /// Reset environments, writing their first observations into the rows of `obs_out`
+    /// (float32, n × obs_dim). Entry i of `seeds`: an int >= 0 starts from that seed (and
+    /// restarts the stream of seeds of the automatic resets), -1 takes the stream's next
+    /// seed, None leaves the environment running. Returns one info dict per environment
+    /// (None for those not reset).
     fn reset_into<'py>(
         &self,
         py: Python<'py>,
-        seeds: Vec<Option<u64>>,
+        seeds: Vec<Option<i64>>,
         obs_out: Bound<'py, numpy::PyArrayDyn<f32>>,
     ) -> PyResult<Bound<'py, PyList>> {
         self.check_out(py, "obs_out", &obs_out, &[self.n, self.obs_dim])?;
+        let seeds = seeds
+            .iter()
+            .map(|s| match *s {
+                None => Ok(Reset::Keep),
+                Some(-1) => Ok(Reset::Next),
+                Some(v) if v >= 0 => Ok(Reset::Seed(v as u64)),
+                Some(v) => Err(ErrorKind::InvalidInput.err(
+                    py,
+                    format!("invalid input `seed`: must be >= 0 (or -1: next seed), got {v}"),
+                )),
+            })
+            .collect::<PyResult<Vec<_>>>()?;
         let outs = self.with(py, move |e| e.reset(&seeds))?;
         let infos = self.write(py, &outs, &obs_out, None)?;
         let all = PyList::empty(py);
@@ -342,6 +356,13 @@ impl PyBatchEnv {
         out.set_item("stability_margin_m", d.stability_margin_m)?;
         out.set_item("time_s", d.time_s)?;
         Ok(out)
+    }
+
+    /// Test hook: make environment `index`'s worker thread panic; raises the panic as
+    /// `CricketGymError`, and the environment needs `reset()` afterwards.
+    #[pyo3(signature = (index=0))]
+    fn _panic_for_test(&self, py: Python<'_>, index: usize) -> PyResult<()> {
+        self.with(py, move |e| e.panic_for_test(index))
     }
 
     /// Stop the worker threads; later calls raise. Calling it again does nothing.

@@ -134,7 +134,7 @@ pub fn to_py_err(py: Python<'_>, e: crate::Error) -> PyErr {
         Error::InvalidInput { .. } => ErrorKind::InvalidInput,
         Error::Unreachable { .. } => ErrorKind::Unreachable,
         Error::Urdf { .. } => ErrorKind::Urdf,
-        Error::Interrupted(_) => ErrorKind::Base,
+        Error::Interrupted(_) | Error::Internal(_) => ErrorKind::Base,
     };
     kind.err(py, e.to_string())
 }

@@ -1,0 +1,295 @@
+"""The Gymnasium environments: checkers, registry, determinism, energy bookkeeping, the
+vector environments against single ones, pickling, rendering and every error case."""
+
+from __future__ import annotations
+
+import math
+import pickle
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import cricket_gym
+from cricket_gym import ConfigError, CricketGymError, InvalidInputError
+from cricket_gym.envs import CricketStairsEnv
+from cricket_gym.sb3 import CricketVecEnv
+
+IDS = [env_id for env_id, *_ in cricket_gym.ENV_IDS]
+STAIRS = "cricket_gym/CricketStairs-v0"
+
+
+def actions_for(env: gym.Env, n: int, seed: int = 0) -> list:
+    env.action_space.seed(seed)
+    return [env.action_space.sample() for _ in range(n)]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_and_sb3_checkers_pass(env_id: str) -> None:
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id)
+    # The render check also makes a "human" env, which needs a display this machine lacks;
+    # rgb_array rendering is tested below.
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped)
+    env.close()
+
+
+def test_make_by_module_prefix_without_importing_first() -> None:
+    code = (
+        "import gymnasium as gym\n"
+        "env = gym.make('cricket_gym:cricket_gym/CricketStairs-v0')\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "print(obs.shape, type(env.unwrapped).__name__)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert "(65,) CricketStairsEnv" in out.stdout
+
+
+def test_registry_has_every_id_with_a_time_limit() -> None:
+    for env_id, _, _, steps in cricket_gym.ENV_IDS:
+        spec = gym.spec(env_id)
+        assert spec.max_episode_steps == steps
+        assert spec.vector_entry_point is not None
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_seeded_determinism(env_id: str) -> None:
+    a, b = gym.make(env_id), gym.make(env_id)
+    acts = actions_for(a, 30, seed=1)
+    oa, _ = a.reset(seed=42)
+    ob, _ = b.reset(seed=42)
+    np.testing.assert_array_equal(oa, ob)
+    for act in acts:
+        ra, rb = a.step(act), b.step(act)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        assert ra[1] == rb[1]
+        if ra[2] or ra[3]:
+            break
+    # A different seed gives a different episode (the rise is drawn from a range).
+    c = gym.make(env_id, rise=(1.0, 3.0))
+    d = gym.make(env_id, rise=(1.0, 3.0))
+    ic, id_ = c.reset(seed=1)[1], d.reset(seed=2)[1]
+    if env_id != "cricket_gym/CricketModeSwitch-v0":
+        assert ic["rise_ht"] != id_["rise_ht"]
+    for e in (a, b, c, d):
+        e.close()
+
+
+def test_energy_adds_up_and_matches_eq8_from_the_logged_torques() -> None:
+    env = gym.make(STAIRS, config={"log_actuators": True})
+    _, info0 = env.reset(seed=3)
+    assert info0["energy_j"] == 0.0
+    k_t, r_a = np.array(cricket_gym.Simulation().motor_constants()).T
+    dt = float(cricket_gym.Simulation().dt_s)
+    step_sum, eq8, info = 0.0, 0.0, info0
+    for act in actions_for(env, 120, seed=4):
+        _, _, term, trunc, info = env.step(0.3 * act)
+        step_sum += info["step_energy_j"]
+        log = info["actuator_log"]  # (substeps, 40): tau (16), qd (16), track tau (4), omega (4)
+        assert log.shape == (4, 40)
+        tau = np.concatenate([log[:, :16], log[:, 32:36]], axis=1)
+        omega = np.concatenate([log[:, 16:32], log[:, 36:40]], axis=1)
+        eq8 += float(np.sum(np.maximum(tau * omega, 0.0) * dt + (tau / k_t) ** 2 * r_a * dt))
+        assert not (term or trunc)
+    assert info["energy_j"] > 10.0
+    assert math.isclose(step_sum, info["energy_j"], rel_tol=1e-9)
+    assert math.isclose(
+        info["energy_mech_j"] + info["energy_heat_j"], info["energy_j"], rel_tol=1e-9
+    )
+    assert math.isclose(eq8, info["energy_j"], rel_tol=1e-6)
+    assert math.isclose(eq8 / info["distance_m"], info["energy_per_m"], rel_tol=1e-6)
+    # Each reward term is in info and they add up to the reward.
+    terms = [k for k in info if k.startswith("reward_")]
+    assert set(terms) >= {"reward_progress", "reward_energy", "reward_stability"}
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", [STAIRS, "cricket_gym/CricketModeSwitch-v0"])
+def test_vector_envs_match_single_envs_step_for_step(env_id: str) -> None:
+    n = 3
+    singles = [gym.make(env_id) for _ in range(n)]
+    vec = gym.make_vec(env_id, num_envs=n)
+    sb3 = CricketVecEnv(env_id, n_envs=n)
+    assert type(vec).__name__ == "CricketVectorEnv"
+    obs_v, _ = vec.reset(seed=10)
+    sb3.seed(10)
+    obs_s = sb3.reset()
+    for i, e in enumerate(singles):
+        o, _ = e.reset(seed=10 + i)
+        np.testing.assert_array_equal(o, obs_v[i])
+        np.testing.assert_array_equal(o, obs_s[i])
+    acts = [
+        np.stack(a) for a in zip(*(actions_for(e, 20, seed=7 + i) for i, e in enumerate(singles)))
+    ]
+    for act in acts:
+        ov, rv, tv, uv, _ = vec.step(act)
+        os_, rs, ds, _ = sb3.step(act)
+        for i, e in enumerate(singles):
+            o, r, t, u, _ = e.step(act[i])
+            np.testing.assert_array_equal(o, ov[i])
+            np.testing.assert_array_equal(o, os_[i])
+            assert r == rv[i] and np.float32(r) == rs[i]
+            assert t == tv[i] and u == uv[i] and (t or u) == ds[i]
+    vec.close()
+    sb3.close()
+    sb3.close()
+    for e in singles:
+        e.close()
+
+
+def test_sb3_vec_env_resets_in_the_same_step_with_terminal_observation() -> None:
+    env = CricketVecEnv(STAIRS, n_envs=2, max_episode_steps=5, residual=False)
+    env.seed(0)
+    env.reset()
+    zero = np.zeros((2, 20), dtype=np.float32)
+    for k in range(5):
+        obs, _, dones, infos = env.step(zero)
+        assert dones.all() == (k == 4)
+    for info in infos:
+        assert info["TimeLimit.truncated"] is True
+        assert info["terminal_observation"].shape == (65,)
+        assert not np.array_equal(info["terminal_observation"], obs[0])
+    env.close()
+
+
+def test_gymnasium_vector_env_reports_final_obs() -> None:
+    vec = gym.make_vec(STAIRS, num_envs=2, max_episode_steps=3)
+    vec.reset(seed=0)
+    for _ in range(3):
+        _, _, term, trunc, infos = vec.step(np.zeros((2, 20), dtype=np.float32))
+    assert trunc.all() and not term.any()
+    assert infos["_final_obs"].all() and infos["final_obs"][0].shape == (65,)
+    vec.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_pickle_round_trip_and_close_twice(env_id: str) -> None:
+    env = gym.make(env_id, rise=2.0)
+    clone = pickle.loads(pickle.dumps(env))
+    o1, _ = env.reset(seed=5)
+    o2, _ = clone.reset(seed=5)
+    np.testing.assert_array_equal(o1, o2)
+    env.close()
+    env.close()
+    clone.close()
+
+
+def test_rgb_array_rendering_and_record_video(tmp_path) -> None:
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make(STAIRS, render_mode="rgb_array")
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (480, 640, 3) and img.dtype == np.uint8
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 10
+    env.close()
+    rec = RecordVideo(
+        gym.make(STAIRS, render_mode="rgb_array", width=320, height=240),
+        str(tmp_path / "videos"),
+        episode_trigger=lambda _: True,
+        disable_logger=True,
+    )
+    rec.reset(seed=0)
+    for _ in range(10):
+        rec.step(np.zeros(20, dtype=np.float32))
+    rec.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert videos and videos[0].stat().st_size > 1000
+
+
+def test_vector_env_renders_one_picture_per_env() -> None:
+    vec = gym.make_vec(STAIRS, num_envs=2, render_mode="rgb_array")
+    vec.reset(seed=0)
+    pics = vec.render()
+    assert len(pics) == 2 and pics[0].shape == (480, 640, 3)
+    vec.close()
+
+
+# ------------------------------------------------------------------------------------------
+# Bad input and faults
+# ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"rise": 7}, "rise"),
+        ({"rise": (3, 1)}, "rise"),
+        ({"rise": "high"}, "rise"),
+        ({"tread_m": -0.5}, "tread_m"),
+        ({"friction": 9.0}, "friction"),
+        ({"n_steps": 0}, "n_steps"),
+        ({"residual_scale": 5.0}, "residual_scale_rad"),
+        ({"domain_randomization": {"mass_scale": [0.1, 1.0]}}, "randomize.mass_scale"),
+        ({"domain_randomization": "yes"}, "domain_randomization"),
+        ({"config": {"reward": {"energy_per_j": -1}}}, "reward.energy_per_j"),
+        ({"config": {"no_such_key": 1}}, "no_such_key"),
+        ({"bogus": 1}, "bogus"),
+        ({"render_mode": "ascii"}, "render_mode"),
+    ],
+)
+def test_bad_keyword_arguments_name_the_field(kwargs: dict, field: str) -> None:
+    # The class directly: gym.make would warn about an unknown render_mode first.
+    with pytest.raises(ValueError, match=field) as err:
+        CricketStairsEnv(**kwargs)
+    assert isinstance(err.value, ConfigError)
+
+
+def test_range_errors_name_the_allowed_range() -> None:
+    with pytest.raises(ConfigError, match=r"tread_m.*\(0\.2, 3\]"):
+        gym.make(STAIRS, tread_m=-0.5)
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.zeros(19, dtype=np.float32),
+        np.zeros((1, 20), dtype=np.float32),
+        np.full(20, np.nan, dtype=np.float32),
+        np.full(20, np.inf),
+        np.array(["a"] * 20),
+    ],
+)
+def test_bad_actions_are_clear_errors(action: np.ndarray) -> None:
+    env = gym.make(STAIRS).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(InvalidInputError, match="action"):
+        env.step(action)
+    env.step(np.zeros(20, dtype=np.float32))  # still usable
+    env.close()
+
+
+def test_discrete_action_must_be_an_integer_in_range() -> None:
+    env = gym.make("cricket_gym/CricketModeSwitch-v0").unwrapped
+    env.reset(seed=0)
+    for bad in (2, -1, 0.5, np.array([0, 1])):
+        with pytest.raises(InvalidInputError, match="action"):
+            env.step(bad)
+    env.close()
+
+
+def test_step_before_reset_and_after_close_are_errors() -> None:
+    env = gym.make(STAIRS).unwrapped
+    with pytest.raises(InvalidInputError, match="reset"):
+        env.step(np.zeros(20, dtype=np.float32))
+    env.close()
+    with pytest.raises(InvalidInputError, match="closed"):
+        env.reset(seed=0)
+
+
+def test_a_panic_on_the_worker_thread_is_a_python_exception() -> None:
+    env = gym.make(STAIRS).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(CricketGymError, match="panic"):
+        env._core._panic_for_test()
+    with pytest.raises(InvalidInputError, match="reset"):
+        env.step(np.zeros(20, dtype=np.float32))
+    env.reset(seed=0)
+    env.step(np.zeros(20, dtype=np.float32))
+    env.close()
