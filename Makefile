@@ -42,6 +42,8 @@ bench: $(VENV)/.deps
 	$(PY) -m pip install --quiet "gymnasium[mujoco]>=1.0"
 	$(CARGO) run --release --example bench_report
 	$(PY) tools/bench_reference.py
+	$(MAKE) setup
+	$(PY) tools/bench_envs.py
 	$(CARGO) bench -p cricket_env --bench sim
 
 lint: $(VENV)/.deps

@@ -293,3 +293,15 @@ def test_a_panic_on_the_worker_thread_is_a_python_exception() -> None:
     env.reset(seed=0)
     env.step(np.zeros(20, dtype=np.float32))
     env.close()
+
+
+def test_ppo_learns_on_the_native_vector_env() -> None:
+    from stable_baselines3 import PPO
+
+    venv = CricketVecEnv(STAIRS, n_envs=2, rise=(1.0, 2.0), max_episode_steps=50)
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=256)
+    assert model.num_timesteps >= 256
+    action, _ = model.predict(venv.reset(), deterministic=True)
+    assert action.shape == (2, 20)
+    venv.close()

@@ -19,12 +19,16 @@ import gymnasium as gym
 import numpy as np
 
 
-def measure(steps: int, seed: int) -> tuple[float, float]:
-    """Steps per second and real-time factor of Ant-v5 under random actions."""
-    env = gym.make("Ant-v5")
+def measure(
+    steps: int, seed: int, env_id: str = "Ant-v5", scale: float = 1.0
+) -> tuple[float, float]:
+    """Steps per second and real-time factor of `env_id` under random actions (uniform in
+    ±`scale`); episodes that end are reset."""
+    env = gym.make(env_id)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    actions = rng.uniform(-1.0, 1.0, size=(steps, *env.action_space.shape)).astype(np.float32)
+    shape = env.action_space.shape
+    actions = (scale * rng.uniform(-1.0, 1.0, size=(steps, *shape))).astype(np.float32)
     dt = env.unwrapped.dt
     start = time.perf_counter()
     for a in actions:

@@ -18,6 +18,26 @@ use super::{RenderData, StepOut};
 use crate::error::{Error, Result};
 use crate::sim::Simulation;
 
+/// How long a waiting thread polls its channel (yielding the CPU between polls) before it
+/// sleeps. Waking a sleeping thread costs about 100 µs on this class of VM, twice per step,
+/// which is half of what a simulation step costs; an agent's next action or a worker's
+/// reply usually arrives well within this.
+const SPIN: std::time::Duration = std::time::Duration::from_micros(300);
+
+/// Receive from `rx`, polling for [`SPIN`] before sleeping.
+fn recv_spin<T>(rx: &Receiver<T>) -> std::result::Result<T, std::sync::mpsc::RecvError> {
+    use std::sync::mpsc::TryRecvError;
+    let start = std::time::Instant::now();
+    loop {
+        match rx.try_recv() {
+            Ok(v) => return Ok(v),
+            Err(TryRecvError::Disconnected) => return Err(std::sync::mpsc::RecvError),
+            Err(TryRecvError::Empty) if start.elapsed() < SPIN => std::thread::yield_now(),
+            Err(TryRecvError::Empty) => return rx.recv(),
+        }
+    }
+}
+
 /// A request to a worker.
 pub(crate) enum Cmd {
     /// Start an episode from this seed.
@@ -74,7 +94,7 @@ impl Ctx {
     /// [`Error::Interrupted`], which the gait passes up unchanged.
     pub fn next_action(&mut self, sim: &Simulation) -> Result<Vec<f64>> {
         loop {
-            let cmd = self.rx.recv().unwrap_or(Cmd::Close);
+            let cmd = recv_spin(&self.rx).unwrap_or(Cmd::Close);
             self.owed = true;
             match cmd {
                 Cmd::Step(a) => return Ok(a),
@@ -144,7 +164,7 @@ impl Worker {
 
     /// The reply to the last command.
     pub fn recv(&self) -> Result<Reply> {
-        self.rx.recv().map_err(|_| dead())
+        recv_spin(&self.rx).map_err(|_| dead())
     }
 }
 

@@ -1,0 +1,25 @@
+//! Control steps per second of the environments' core (no Python): `cargo run --release
+//! --example bench_env_core -- [steps] [n_envs] [residual|absolute]`.
+use cricket_env::env::{BatchEnv, Reset, Task};
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let steps: usize = args.get(1).map_or(2000, |s| s.parse().unwrap());
+    let n: usize = args.get(2).map_or(1, |s| s.parse().unwrap());
+    let mode = args.get(3).map_or("residual", |s| s.as_str());
+    let dir = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs"));
+    let over: serde_yaml::Value =
+        serde_yaml::from_str(&format!("{{residual: {}}}", mode == "residual")).unwrap();
+    let mut env = BatchEnv::new(Task::Stairs, &dir, &over, n, Some(3000), true).unwrap();
+    env.reset(&(0..n as u64).map(Reset::Seed).collect::<Vec<_>>()).unwrap();
+    let a = vec![0.0; 20 * n];
+    let t = std::time::Instant::now();
+    for _ in 0..steps {
+        env.step(&a).unwrap();
+    }
+    let wall = t.elapsed().as_secs_f64();
+    println!(
+        "{mode}, {n} envs: {:.0} env steps/s ({:.1}x real time per env)",
+        (steps * n) as f64 / wall,
+        steps as f64 * 0.02 / wall
+    );
+}
