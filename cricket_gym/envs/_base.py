@@ -233,6 +233,12 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         return self._core.config_yaml
 
     @property
+    def dt(self) -> float:
+        """Simulated seconds per step (0.02 s for the stairs; the decision period for the
+        mode switch; NaN for gait tuning, whose movement loops vary in length)."""
+        return float(self._core.step_s)
+
+    @property
     def obs_names(self) -> list[str]:
         """The name of each observation entry."""
         return list(self._core.obs_names)

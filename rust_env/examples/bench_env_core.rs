@@ -10,7 +10,8 @@ fn main() {
     let over: serde_yaml::Value =
         serde_yaml::from_str(&format!("{{residual: {}}}", mode == "residual")).unwrap();
     let mut env = BatchEnv::new(Task::Stairs, &dir, &over, n, Some(3000), true).unwrap();
-    env.reset(&(0..n as u64).map(Reset::Seed).collect::<Vec<_>>()).unwrap();
+    env.reset(&(0..n as u64).map(Reset::Seed).collect::<Vec<_>>())
+        .unwrap();
     let a = vec![0.0; 20 * n];
     let t = std::time::Instant::now();
     for _ in 0..steps {

@@ -137,6 +137,7 @@ pub struct BatchEnv {
     workers: Vec<Worker>,
     obs_dim: usize,
     action: ActionSpace,
+    step_s: f64,
     max_episode_steps: Option<u64>,
     auto_reset: bool,
     elapsed: Vec<u64>,
@@ -174,7 +175,10 @@ impl BatchEnv {
         // and to size the observation.
         let probe = tasks::probe(task, &cfg, config_dir)?;
         let workers = (0..n)
-            .map(|_| Worker::spawn(task, cfg.clone(), PathBuf::from(config_dir)))
+            .map(|_| {
+                let spin = worker::spin_for(n);
+                Worker::spawn(task, cfg.clone(), PathBuf::from(config_dir), spin)
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(BatchEnv {
             task,
@@ -182,6 +186,7 @@ impl BatchEnv {
             workers,
             obs_dim: probe.obs_dim,
             action: probe.action,
+            step_s: probe.step_s,
             max_episode_steps,
             auto_reset,
             elapsed: vec![0; n],
@@ -215,6 +220,11 @@ impl BatchEnv {
     /// Length of an observation.
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
+    }
+
+    /// Simulated seconds per step (NaN where steps vary: gait tuning).
+    pub fn step_s(&self) -> f64 {
+        self.step_s
     }
 
     /// The action space.

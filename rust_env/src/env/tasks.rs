@@ -56,12 +56,15 @@ impl ActionSpace {
 pub(crate) struct Probe {
     pub obs_dim: usize,
     pub action: ActionSpace,
+    /// Simulated seconds per step (NaN for the gait-tuning task, whose loops vary).
+    pub step_s: f64,
 }
 
 /// Build one episode's simulation (checks every config) and size the spaces.
 pub(crate) fn probe(task: Task, cfg: &EnvConfig, dir: &std::path::Path) -> Result<Probe> {
     let setup = build(task, cfg, dir, 0)?;
     let n_scan = setup.sim.state().height_scan.len();
+    let dt = setup.sim.sim_config().control_period_s();
     if task == Task::ModeSwitch {
         load_table(cfg, dir)?;
     }
@@ -71,6 +74,11 @@ pub(crate) fn probe(task: Task, cfg: &EnvConfig, dir: &std::path::Path) -> Resul
             Task::Stairs => ActionSpace::Box(N_JOINTS + N_TRACKS),
             Task::GaitTune => ActionSpace::Box(GAIT_TUNE_PARAMS.len()),
             Task::ModeSwitch => ActionSpace::Discrete(2),
+        },
+        step_s: match task {
+            Task::Stairs => dt,
+            Task::GaitTune => f64::NAN,
+            Task::ModeSwitch => ((cfg.decision_period_s / dt).round()).max(1.0) * dt,
         },
     })
 }

@@ -10,8 +10,9 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
-use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::mpsc::{channel, Receiver, RecvError, Sender};
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 use super::config::{EnvConfig, Task};
 use super::{RenderData, StepOut};
@@ -19,20 +20,36 @@ use crate::error::{Error, Result};
 use crate::sim::Simulation;
 
 /// How long a waiting thread polls its channel (yielding the CPU between polls) before it
-/// sleeps. Waking a sleeping thread costs about 100 µs on this class of VM, twice per step,
-/// which is half of what a simulation step costs; an agent's next action or a worker's
-/// reply usually arrives well within this.
-const SPIN: std::time::Duration = std::time::Duration::from_micros(300);
+/// sleeps, when the batch has no more environments than the machine has cores. Waking a
+/// sleeping thread costs about 100 µs on this class of VM, twice per step, about half of what
+/// a simulation step costs; an agent's next action or a worker's reply usually arrives well
+/// within this. With more environments than cores the polling would take the CPU from the
+/// workers that still have a step to do, so threads sleep at once (measured:
+/// `cargo run --release --example bench_env_core`, docs/performance.md).
+const SPIN: Duration = Duration::from_micros(300);
 
-/// Receive from `rx`, polling for [`SPIN`] before sleeping.
-fn recv_spin<T>(rx: &Receiver<T>) -> std::result::Result<T, std::sync::mpsc::RecvError> {
+/// The polling time for a batch of `n_envs`: [`SPIN`], or zero above the core count.
+pub(crate) fn spin_for(n_envs: usize) -> Duration {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if n_envs <= cores {
+        SPIN
+    } else {
+        Duration::ZERO
+    }
+}
+
+/// Receive from `rx`, polling for `spin` before sleeping.
+fn recv_spin<T>(rx: &Receiver<T>, spin: Duration) -> std::result::Result<T, RecvError> {
     use std::sync::mpsc::TryRecvError;
+    if spin.is_zero() {
+        return rx.recv();
+    }
     let start = std::time::Instant::now();
     loop {
         match rx.try_recv() {
             Ok(v) => return Ok(v),
-            Err(TryRecvError::Disconnected) => return Err(std::sync::mpsc::RecvError),
-            Err(TryRecvError::Empty) if start.elapsed() < SPIN => std::thread::yield_now(),
+            Err(TryRecvError::Disconnected) => return Err(RecvError),
+            Err(TryRecvError::Empty) if start.elapsed() < spin => std::thread::yield_now(),
             Err(TryRecvError::Empty) => return rx.recv(),
         }
     }
@@ -68,6 +85,8 @@ pub(crate) struct Ctx {
     pending: Option<Cmd>,
     /// A command waits for its reply.
     owed: bool,
+    /// See [`spin_for`].
+    spin: Duration,
     pub cfg: EnvConfig,
     pub config_dir: PathBuf,
     pub task: Task,
@@ -94,7 +113,7 @@ impl Ctx {
     /// [`Error::Interrupted`], which the gait passes up unchanged.
     pub fn next_action(&mut self, sim: &Simulation) -> Result<Vec<f64>> {
         loop {
-            let cmd = recv_spin(&self.rx).unwrap_or(Cmd::Close);
+            let cmd = recv_spin(&self.rx, self.spin).unwrap_or(Cmd::Close);
             self.owed = true;
             match cmd {
                 Cmd::Step(a) => return Ok(a),
@@ -128,11 +147,17 @@ pub(crate) struct Worker {
     tx: Sender<Cmd>,
     rx: Receiver<Reply>,
     handle: Option<JoinHandle<()>>,
+    spin: Duration,
 }
 
 impl Worker {
     /// Start a worker thread for `task`.
-    pub fn spawn(task: Task, cfg: EnvConfig, config_dir: PathBuf) -> Result<Worker> {
+    pub fn spawn(
+        task: Task,
+        cfg: EnvConfig,
+        config_dir: PathBuf,
+        spin: Duration,
+    ) -> Result<Worker> {
         let (tx, wrx) = channel();
         let (wtx, rx) = channel();
         let ctx = Ctx {
@@ -140,6 +165,7 @@ impl Worker {
             tx: wtx,
             pending: None,
             owed: false,
+            spin,
             cfg,
             config_dir,
             task,
@@ -154,6 +180,7 @@ impl Worker {
             tx,
             rx,
             handle: Some(handle),
+            spin,
         })
     }
 
@@ -164,7 +191,7 @@ impl Worker {
 
     /// The reply to the last command.
     pub fn recv(&self) -> Result<Reply> {
-        recv_spin(&self.rx).map_err(|_| dead())
+        recv_spin(&self.rx, self.spin).map_err(|_| dead())
     }
 }
 

@@ -26,6 +26,7 @@ pub struct PyBatchEnv {
     n: usize,
     obs_dim: usize,
     action: ActionSpace,
+    step_s: f64,
     task: Task,
     config_yaml: String,
 }
@@ -202,6 +203,7 @@ impl PyBatchEnv {
             n: env.len(),
             obs_dim: env.obs_dim(),
             action: env.action_space(),
+            step_s: env.step_s(),
             task,
             config_yaml,
             inner: Mutex::new(Some(env)),
@@ -227,6 +229,12 @@ impl PyBatchEnv {
             ActionSpace::Box(n) => ("box", n),
             ActionSpace::Discrete(n) => ("discrete", n),
         }
+    }
+
+    /// Simulated seconds per step (NaN where steps vary: gait tuning).
+    #[getter]
+    fn step_s(&self) -> f64 {
+        self.step_s
     }
 
     /// Every observation entry lies in [-obs_bound, obs_bound].
