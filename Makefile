@@ -12,13 +12,15 @@ CARGO  ?= cargo
 .PHONY: demo test test-rust test-python bench lint setup clean
 
 # A virtual environment with the build, runtime and test dependencies (maturin, numpy,
-# matplotlib, gymnasium, stable-baselines3 with torch, moviepy for videos, pytest, ruff).
+# matplotlib, gymnasium, stable-baselines3 with torch, moviepy for videos, pyyaml, tensorboard,
+# tqdm and rich for training, pytest, ruff).
 $(VENV)/.deps: pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet "maturin>=1.7,<2" "numpy>=1.24" "matplotlib>=3.7" "pytest>=7" "ruff>=0.6" \
-		"gymnasium>=1.1" "stable-baselines3>=2.4" "moviepy>=1.0"
+		"gymnasium>=1.1" "stable-baselines3>=2.4" "moviepy>=1.0" \
+		"pyyaml>=6" "tensorboard>=2.10" "tqdm>=4.60" "rich>=12"
 	touch $@
 
 # (Re)build the extension in place: cheap when nothing changed.

@@ -1,7 +1,7 @@
-"""The ``cricket-gym`` command: ``cricket-gym climb`` reproduces the paper's climbing results.
+"""The ``cricket-gym`` command: ``climb`` (the paper's climbing results), ``train`` (PPO),
+``evaluate`` (a trained model) and ``bench`` (learned against scripted).
 
-Subcommands are registered in :func:`build_parser`, one ``_add_<name>`` function each, so
-later ones (``train``, ``evaluate``, ``bench``) slot in beside ``climb``.
+Subcommands are registered in :func:`build_parser`, one ``_add_<name>`` function each.
 """
 
 from __future__ import annotations
@@ -137,6 +137,113 @@ def _climb(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_train(sub: Any) -> None:
+    from .train import DEFAULT_CONFIG, DEFAULT_ENV
+
+    p = sub.add_parser(
+        "train",
+        help="train PPO (stable-baselines3) on the native vector environment",
+        description="Train PPO on a cricket_gym environment with rl-baselines3-zoo style "
+        "hyperparameters; the run folder holds the resolved config, TensorBoard logs, "
+        "checkpoints with their VecNormalize statistics, the best model and the final one. "
+        "Ctrl-C or a kill saves a checkpoint; --resume continues from the newest.",
+    )
+    p.add_argument("--config", type=Path, default=None, help=f"default {DEFAULT_CONFIG}")
+    p.add_argument("--env", default=DEFAULT_ENV, help=f"environment id (default {DEFAULT_ENV})")
+    p.add_argument("--timesteps", type=_positive_int, default=None, help="override n_timesteps")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--run-dir", type=Path, default=None, help="default runs/<env>-<time>-s<seed>")
+    p.add_argument("--resume", type=Path, default=None, metavar="RUN", help="a run folder")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_train)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from .train import train
+
+    try:
+        run = train(
+            config=args.config,
+            env_id=args.env,
+            timesteps=args.timesteps,
+            seed=args.seed,
+            run_dir=args.run_dir,
+            resume=args.resume,
+            progress_bar=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        return 130
+    print(f"run folder: {run}")
+    return 0
+
+
+def _add_evaluate(sub: Any) -> None:
+    p = sub.add_parser(
+        "evaluate",
+        help="run seeded episodes of a trained model",
+        description="Seeded episodes of a saved PPO model (its VecNormalize statistics beside "
+        "it are applied): success rate, time, energy, energy per metre, minimum margin.",
+    )
+    p.add_argument("model", type=Path, help="a model .zip (run folder or training/pretrained)")
+    p.add_argument("--episodes", type=_positive_int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--rise", type=_nonnegative_float, default=None, help="rise in h_t")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--video", type=Path, default=None, help="MP4 of the first episode")
+    p.set_defaults(func=_evaluate)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from .evaluate import evaluate
+
+    summary, _ = evaluate(
+        args.model,
+        episodes=args.episodes,
+        seed=args.seed,
+        rise=args.rise,
+        video=str(args.video) if args.video else None,
+    )
+    if args.json:
+        clean = {k: _json_safe(v) for k, v in summary.items() if k != "episode_log"}
+        clean["episode_log"] = [
+            {k: _json_safe(v) for k, v in e.items()} for e in summary["episode_log"]
+        ]
+        print(json.dumps(clean, allow_nan=False))
+    else:
+        print(
+            f"{summary['model']} on {summary['env_id']}: {summary['episodes']} episodes, "
+            f"success {summary['success_rate']:.0%}, time {summary['time_s_mean']:.1f} s, "
+            f"energy {summary['energy_j_mean']:.0f} J, "
+            f"{summary['energy_per_m_mean']:.0f} ± {summary['energy_per_m_std']:.0f} J/m, "
+            f"min margin {summary['min_stability_margin_m']:+.3f} m"
+        )
+    return 0
+
+
+def _add_bench(sub: Any) -> None:
+    p = sub.add_parser(
+        "bench",
+        help="learned against scripted: tables and plots under docs/results/",
+        description="Scripted gait, residual PPO and gait-tuning PPO at rises 1-4 h_t and on "
+        "held-out random rises; the mode switch's learned policy against the Fig. 7 rule, "
+        "always-roll and always-walk on random courses. Tables (Markdown, CSV) and plots are "
+        "computed from the logged episodes (episodes.csv).",
+    )
+    p.add_argument("--out", type=Path, default=Path("docs/results"))
+    p.add_argument("--seeds", type=_positive_int, default=10, help="episodes per cell")
+    p.add_argument("--courses", type=_positive_int, default=20, help="mode-switch courses")
+    p.add_argument("--models", type=Path, default=Path("training/pretrained"))
+    p.set_defaults(func=_bench)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+
+    for f in run_bench(args.out, seeds=args.seeds, courses=args.courses, models=args.models):
+        print(f"wrote {f}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cricket-gym",
@@ -145,6 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_climb(sub)
+    _add_train(sub)
+    _add_evaluate(sub)
+    _add_bench(sub)
     return parser
 
 
@@ -153,7 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except CricketGymError as e:
+    except (CricketGymError, ValueError) as e:
         print(f"cricket-gym {args.command}: {e}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,251 @@
+"""Seeded evaluation episodes of a policy, logged one record per episode.
+
+``cricket-gym evaluate MODEL`` runs a trained model; :func:`run_episodes` also runs the
+scripted baselines (the zero residual / zero tuning action is the scripted gait; the mode
+switch's Fig. 7 rule, always-roll and always-walk), which is what ``cricket-gym bench``
+compares.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pickle
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+
+from . import ConfigError
+
+Policy = Callable[[npt.NDArray[np.float32], Mapping[str, Any]], Any]
+
+
+@dataclass
+class Episode:
+    """What one evaluation episode did (from its last info)."""
+
+    policy: str
+    env_id: str
+    seed: int
+    rise_ht: float
+    success: bool
+    steps: int
+    time_s: float
+    energy_j: float
+    energy_mech_j: float
+    energy_heat_j: float
+    distance_m: float
+    energy_per_m: float
+    min_stability_margin_m: float
+    termination: str | None
+    switches: int
+
+
+def run_episodes(
+    env_id: str,
+    policy: Policy,
+    seeds: Sequence[int],
+    *,
+    name: str,
+    env_kwargs: Mapping[str, Any] | None = None,
+    video: str | os.PathLike[str] | None = None,
+) -> list[Episode]:
+    """One episode per seed with ``policy(obs, info) -> action``; ``video`` writes an MP4 of
+    the first episode (needs moviepy)."""
+    kwargs = dict(env_kwargs or {})
+    if video is not None:
+        kwargs["render_mode"] = "rgb_array"
+    env = gym.make(env_id, **kwargs)
+    if video is not None:
+        from gymnasium.wrappers import RecordVideo
+
+        path = Path(video)
+        env = RecordVideo(
+            env,
+            str(path.parent / (path.stem + "_frames")),
+            episode_trigger=lambda i: i == 0,
+            name_prefix=path.stem,
+            disable_logger=True,
+        )
+    out = []
+    try:
+        for seed in seeds:
+            obs, info = env.reset(seed=int(seed))
+            steps, done = 0, False
+            while not done:
+                obs, _, term, trunc, info = env.step(policy(obs, info))
+                steps += 1
+                done = term or trunc
+            out.append(
+                Episode(
+                    policy=name,
+                    env_id=env_id,
+                    seed=int(seed),
+                    rise_ht=float(info["rise_ht"]),
+                    success=bool(info["success"]),
+                    steps=steps,
+                    time_s=float(info["time_s"]),
+                    energy_j=float(info["energy_j"]),
+                    energy_mech_j=float(info["energy_mech_j"]),
+                    energy_heat_j=float(info["energy_heat_j"]),
+                    distance_m=float(info["distance_m"]),
+                    energy_per_m=float(info["energy_per_m"]),
+                    min_stability_margin_m=float(info["min_stability_margin_m"]),
+                    termination=info.get("termination"),
+                    switches=int(info.get("switches", 0)),
+                )
+            )
+    finally:
+        env.close()
+    if video is not None:
+        frames = sorted((Path(video).parent / (Path(video).stem + "_frames")).glob("*.mp4"))
+        if frames:
+            os.replace(frames[0], video)
+    return out
+
+
+def zero_policy(env_id: str) -> Policy:
+    """The scripted baseline: zero residual (stairs), zero tuning (gait), always roll."""
+    space = gym.spec(env_id)
+    env = gym.make(space.id)
+    act_space = env.action_space
+    env.close()
+    zero = np.zeros(act_space.shape, dtype=np.float32) if act_space.shape else 0
+    return lambda obs, info: zero
+
+
+def constant_policy(action: int) -> Policy:
+    """Always the same discrete action (mode switch: 0 roll, 1 walk)."""
+    return lambda obs, info: np.int64(action)
+
+
+def fig7_rule(factor: float = 1.0, window_s: float = 1.0, walk_m: float = 0.94) -> Policy:
+    """The paper's mode-transition rule (Fig. 7) on the mode switch's info: walk when the
+    rolling energy per metre E_R has exceeded T_R = factor × E_W for ``window_s``, for one
+    vehicle length (``walk_m``), then roll again. The defaults are
+    ``rust_env/src/mode_switch.rs``'s ``ModeSwitchParams``; this mirrors its state machine on
+    the environment's decision period."""
+    state = {"above_s": 0.0, "walk_from": None}
+
+    def policy(obs: npt.NDArray[np.float32], info: Mapping[str, Any]) -> np.int64:
+        if "period_distance_m" not in info:  # first step of an episode
+            state.update(above_s=0.0, walk_from=None)
+        dist = float(info.get("distance_m", 0.0))
+        if state["walk_from"] is not None:
+            if dist - state["walk_from"] < walk_m:
+                return np.int64(1)
+            state.update(walk_from=None, above_s=0.0)
+        e_r = float(info.get("rolling_energy_per_m", 0.0))
+        e_w = float(info.get("walking_energy_per_m", math.inf))
+        period = float(info.get("time_s", 0.0)) - state.get("t", 0.0)
+        state["t"] = float(info.get("time_s", 0.0))
+        state["above_s"] = state["above_s"] + period if e_r > factor * e_w else 0.0
+        if state["above_s"] >= window_s:
+            state["walk_from"] = dist
+            return np.int64(1)
+        return np.int64(0)
+
+    return policy
+
+
+def model_sidecar(model: Path) -> dict[str, Any]:
+    """The env id and keyword arguments a model was trained with: ``<stem>.json`` beside it,
+    or the run's ``config.yml`` above it."""
+    import yaml
+
+    side = model.with_suffix(".json")
+    if side.is_file():
+        return json.loads(side.read_text())
+    for parent in model.parents:
+        cfg = parent / "config.yml"
+        if cfg.is_file():
+            meta = yaml.safe_load(cfg.read_text())
+            env_id = meta["env_id"]
+            return {
+                "env_id": env_id,
+                "env_kwargs": meta["hyperparameters"][env_id].get("env_kwargs", {}),
+            }
+    raise ConfigError(
+        f"{model}: cannot tell which environment it was trained on (no {side.name} beside it "
+        "and no run config.yml above it)"
+    )
+
+
+def model_policy(model: str | os.PathLike[str]) -> tuple[Policy, dict[str, Any]]:
+    """A trained PPO model as a policy (its VecNormalize statistics applied to the
+    observations), and its sidecar."""
+    from stable_baselines3 import PPO
+
+    path = Path(model)
+    if not path.is_file():
+        raise ConfigError(f"model {path}: no such file")
+    side = model_sidecar(path)
+    ppo = PPO.load(str(path), device="cpu")
+    stats_path = path.with_name(path.stem + "_vecnormalize.pkl")
+    stats = None
+    if stats_path.is_file():
+        with stats_path.open("rb") as f:
+            stats = pickle.load(f)
+    discrete = isinstance(ppo.action_space, gym.spaces.Discrete)
+
+    def policy(obs: npt.NDArray[np.float32], info: Mapping[str, Any]) -> Any:
+        o = stats.normalize_obs(obs) if stats is not None else obs
+        action, _ = ppo.predict(o, deterministic=True)
+        return np.int64(action) if discrete else action
+
+    return policy, side
+
+
+def summarize(episodes: Sequence[Episode]) -> dict[str, Any]:
+    """Success rate and means/stds over episodes (energy per metre over finite values)."""
+    epm = np.array([e.energy_per_m for e in episodes if math.isfinite(e.energy_per_m)])
+    total = np.array([e.energy_j for e in episodes])
+    mech = np.array([e.energy_mech_j for e in episodes])
+    return {
+        "episodes": len(episodes),
+        "success_rate": float(np.mean([e.success for e in episodes])) if episodes else 0.0,
+        "energy_per_m_mean": float(epm.mean()) if epm.size else math.nan,
+        "energy_per_m_std": float(epm.std()) if epm.size else math.nan,
+        "time_s_mean": float(np.mean([e.time_s for e in episodes])) if episodes else math.nan,
+        "energy_j_mean": float(total.mean()) if episodes else math.nan,
+        "mech_share": float(mech.sum() / total.sum()) if total.sum() > 0 else math.nan,
+        "min_stability_margin_m": min(
+            (e.min_stability_margin_m for e in episodes), default=math.nan
+        ),
+        "switches_mean": float(np.mean([e.switches for e in episodes])) if episodes else 0.0,
+        "failures": sum(1 for e in episodes if not e.success),
+    }
+
+
+def evaluate(
+    model: str | os.PathLike[str],
+    *,
+    episodes: int = 10,
+    seed: int = 0,
+    rise: float | None = None,
+    video: str | None = None,
+) -> tuple[dict[str, Any], list[Episode]]:
+    """Evaluate a saved model; returns the summary and the episode records."""
+    if episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {episodes}")
+    policy, side = model_policy(model)
+    kwargs = dict(side.get("env_kwargs", {}))
+    if rise is not None:
+        kwargs["rise"] = rise
+    eps = run_episodes(
+        side["env_id"],
+        policy,
+        range(seed, seed + episodes),
+        name=Path(model).stem,
+        env_kwargs=kwargs,
+        video=video,
+    )
+    summary = {"model": str(model), "env_id": side["env_id"], **summarize(eps)}
+    summary["episode_log"] = [asdict(e) for e in eps]
+    return summary, eps

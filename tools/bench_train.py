@@ -1,0 +1,108 @@
+#!/usr/bin/env python3
+"""PPO training throughput on CricketStairs-v0 beside PPO on a null environment.
+
+The null environment has the same observation and action spaces and the same number of
+environments but does no work (zeros, never ends), so the ratio of the two training rates
+(environment steps per second, PPO's updates included) is the share of training time that is
+not simulation. Both run in this process, one after the other, with the hyperparameters of
+``configs/train/ppo.yml`` and one torch thread. Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecEnv
+
+from cricket_gym import CONFIG_DIR
+from cricket_gym.sb3 import CricketVecEnv
+from cricket_gym.train import _policy_kwargs, load_config, set_threads
+
+ENV_ID = "cricket_gym/CricketStairs-v0"
+
+
+class NullVecEnv(VecEnv):
+    """The spaces of another VecEnv, and nothing else: zero observations and rewards."""
+
+    def __init__(self, like: VecEnv) -> None:
+        super().__init__(like.num_envs, like.observation_space, like.action_space)
+        self._obs = np.zeros((like.num_envs, *like.observation_space.shape), dtype=np.float32)
+
+    def reset(self) -> np.ndarray:
+        return self._obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        pass
+
+    def step_wait(self):
+        n = self.num_envs
+        return self._obs.copy(), np.zeros(n, np.float32), np.zeros(n, bool), [{} for _ in range(n)]
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name, indices=None):
+        return [None] * self.num_envs
+
+    def set_attr(self, attr_name, value, indices=None) -> None:
+        pass
+
+    def env_method(self, method_name, *args, indices=None, **kwargs):
+        return [None] * self.num_envs
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False] * self.num_envs
+
+
+def rate(venv: VecEnv, steps: int) -> float:
+    """Environment steps per second of PPO.learn over `steps` (updates included)."""
+    cfg = load_config(CONFIG_DIR / "train" / "ppo.yml", ENV_ID)
+    ppo = {k: v for k, v in cfg.ppo.items() if not isinstance(v, str)}
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        device="cpu",
+        seed=0,
+        policy_kwargs=_policy_kwargs(cfg.policy_kwargs),
+        **ppo,
+    )
+    model.learn(total_timesteps=cfg.ppo.get("n_steps", 512) * venv.num_envs)  # warm-up
+    start = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    wall = time.perf_counter() - start
+    venv.close()
+    return steps / wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=10240)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    set_threads()
+    cfg = load_config(CONFIG_DIR / "train" / "ppo.yml", ENV_ID)
+    ours, null = [], []
+    for _ in range(args.repeats):
+        ours.append(rate(CricketVecEnv(ENV_ID, n_envs=cfg.n_envs, **cfg.env_kwargs), args.steps))
+        like = CricketVecEnv(ENV_ID, n_envs=cfg.n_envs)
+        null.append(rate(NullVecEnv(like), args.steps))
+        like.close()
+    o, z = sorted(ours)[len(ours) // 2], sorted(null)[len(null) // 2]
+    print(
+        f"PPO ({cfg.n_envs} envs, n_steps {cfg.ppo.get('n_steps')}, {args.steps} steps, "
+        f"median of {args.repeats})\n"
+    )
+    print("| environment | env steps/s with updates | ratio to null |")
+    print("|---|---|---|")
+    print(f"| CricketStairs-v0 (native vector env) | {o:.0f} | {o / z:.2f} |")
+    print(f"| null env, same spaces | {z:.0f} | 1.00 |")
+
+
+if __name__ == "__main__":
+    main()
