@@ -1,5 +1,5 @@
 # cricket-gym: the commands the README names.
-#   make demo   - the main job on the built-in defaults
+#   make demo   - the main job on the built-in defaults (cricket-gym demo)
 #   make test   - every test (Rust and Python); installs what it needs first
 #   make bench  - speed and memory figures (docs/performance.md)
 #   make lint   - cargo fmt, clippy -D warnings, ruff
@@ -13,22 +13,23 @@ CARGO  ?= cargo
 
 # A virtual environment with the build, runtime and test dependencies (maturin, numpy,
 # matplotlib, gymnasium, stable-baselines3 with torch, moviepy for videos, pyyaml, tensorboard,
-# tqdm and rich for training, pytest, ruff).
+# tqdm and rich for training, rl_zoo3 (its command is tested), pytest, ruff).
 $(VENV)/.deps: pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet "maturin>=1.7,<2" "numpy>=1.24" "matplotlib>=3.7" "pytest>=7" "ruff>=0.6" \
 		"gymnasium>=1.1" "stable-baselines3>=2.4" "moviepy>=1.0" \
-		"pyyaml>=6" "tensorboard>=2.10" "tqdm>=4.60" "rich>=12"
+		"pyyaml>=6" "tensorboard>=2.10" "tqdm>=4.60" "rich>=12" "rl_zoo3>=2.4"
 	touch $@
 
 # (Re)build the extension in place: cheap when nothing changed.
 setup: $(VENV)/.deps
 	$(PY) -m pip install --quiet --no-build-isolation --no-deps -e .
 
-demo:
-	$(CARGO) run --release --example demo
+# The scripted climb table, a short PPO fine-tune and the scripted/short/pretrained table.
+demo: setup
+	$(VENV)/bin/cricket-gym demo
 
 test: test-rust test-python
 

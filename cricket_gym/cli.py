@@ -244,6 +244,25 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_demo(sub: Any) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="the main job on the built-in defaults (make demo)",
+        description="The scripted climb table for 1-4 h_t, a short PPO fine-tune with a "
+        "progress bar, and a table comparing scripted, the short run and the pretrained policy.",
+    )
+    p.add_argument("--timesteps", type=_positive_int, default=8192)
+    p.add_argument("--seeds", type=_positive_int, default=3)
+    p.add_argument("--out", type=Path, default=Path("runs"), help="where the short run goes")
+    p.set_defaults(func=_demo)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .demo import main as demo
+
+    return demo(args.out, args.timesteps, args.seeds)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cricket-gym",
@@ -255,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_train(sub)
     _add_evaluate(sub)
     _add_bench(sub)
+    _add_demo(sub)
     return parser
 
 

@@ -167,10 +167,8 @@ def model_sidecar(model: Path) -> dict[str, Any]:
         if cfg.is_file():
             meta = yaml.safe_load(cfg.read_text())
             env_id = meta["env_id"]
-            return {
-                "env_id": env_id,
-                "env_kwargs": meta["hyperparameters"][env_id].get("env_kwargs", {}),
-            }
+            extras = meta["hyperparameters"].get("cricket_gym", {}).get(env_id, {})
+            return {"env_id": env_id, "env_kwargs": extras.get("env_kwargs", {})}
     raise ConfigError(
         f"{model}: cannot tell which environment it was trained on (no {side.name} beside it "
         "and no run config.yml above it)"

@@ -49,13 +49,17 @@ PPO_KEYS: dict[str, tuple[type, ...]] = {
     "sde_sample_freq": (int,),
     "target_kl": (float, int, type(None)),
 }
-#: The zoo's own keys (and ours: evaluation and checkpoint periods).
+#: The zoo's own keys.
 ZOO_KEYS: dict[str, tuple[type, ...]] = {
     "n_envs": (int,),
     "n_timesteps": (int, float),
     "policy": (str,),
     "policy_kwargs": (dict,),
     "normalize": (bool, dict),
+}
+#: Ours, under the file's top-level ``cricket_gym:`` section keyed by env id (rl-zoo ignores
+#: it): the environment's keyword arguments and the evaluation and checkpoint periods.
+EXTRA_KEYS: dict[str, tuple[type, ...]] = {
     "env_kwargs": (dict,),
     "eval_freq": (int,),
     "n_eval_episodes": (int,),
@@ -88,20 +92,22 @@ class TrainConfig:
     ppo: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        """The config as the zoo writes it (one env id key)."""
+        """The config in the file's format (the zoo's entry and our section)."""
         d: dict[str, Any] = {
             "n_envs": self.n_envs,
             "n_timesteps": self.n_timesteps,
             "policy": self.policy,
             "policy_kwargs": self.policy_kwargs,
             "normalize": self.normalize or False,
+            **self.ppo,
+        }
+        extra = {
             "env_kwargs": self.env_kwargs,
             "eval_freq": self.eval_freq,
             "n_eval_episodes": self.n_eval_episodes,
             "save_freq": self.save_freq,
-            **self.ppo,
         }
-        return {self.env_id: d}
+        return {self.env_id: d, "cricket_gym": {self.env_id: extra}}
 
 
 def _check_type(where: str, key: str, value: Any, types: tuple[type, ...]) -> None:
@@ -121,6 +127,20 @@ def parse_config(doc: Mapping[str, Any], env_id: str, where: str) -> TrainConfig
     if not isinstance(entry, Mapping):
         raise ConfigError(f"{where}: the entry of {env_id!r} must be a mapping")
     cfg = TrainConfig(env_id=env_id)
+    section = doc.get("cricket_gym", {})
+    if not isinstance(section, Mapping):
+        raise ConfigError(f"{where}: `cricket_gym` must be a mapping from env id to settings")
+    extras = section.get(env_id, {})
+    if not isinstance(extras, Mapping):
+        raise ConfigError(f"{where}: `cricket_gym.{env_id}` must be a mapping")
+    for key, value in extras.items():
+        if key not in EXTRA_KEYS:
+            raise ConfigError(
+                f"{where}: unknown key `cricket_gym.{env_id}.{key}`; expected one of "
+                f"{sorted(EXTRA_KEYS)}"
+            )
+        _check_type(where, f"cricket_gym.{env_id}.{key}", value, EXTRA_KEYS[key])
+        setattr(cfg, key, dict(value) if isinstance(value, Mapping) else value)
     for key, value in entry.items():
         if key in ZOO_KEYS:
             _check_type(where, key, value, ZOO_KEYS[key])
@@ -131,7 +151,7 @@ def parse_config(doc: Mapping[str, Any], env_id: str, where: str) -> TrainConfig
         else:
             raise ConfigError(
                 f"{where}: unknown key `{key}` for {env_id!r}; expected one of "
-                f"{sorted(ZOO_KEYS) + sorted(PPO_KEYS)}"
+                f"{sorted(ZOO_KEYS) + sorted(PPO_KEYS)} (ours go under `cricket_gym:`)"
             )
         if key == "normalize":
             cfg.normalize = (
@@ -338,6 +358,7 @@ def train(
             raise ConfigError(f"--resume {rdir}: not a run folder (no config.yml)")
         meta = yaml.safe_load((rdir / "config.yml").read_text())
         env_id, seed = meta["env_id"], int(meta["seed"])
+
         cfg = parse_config(meta["hyperparameters"], env_id, str(rdir / "config.yml"))
         done = checkpoints(rdir)
         if not done:

@@ -24,16 +24,18 @@ SMALL = f"""
   n_envs: 2
   n_timesteps: 4096
   policy: MlpPolicy
-  normalize: {{norm_obs: true, norm_reward: true}}
-  env_kwargs: {{rise: 1.0}}
+  normalize: true
   n_steps: 64
   batch_size: 64
   n_epochs: 1
   policy_kwargs: {{net_arch: [16, 16], activation_fn: tanh}}
   learning_rate: lin_3e-4
-  save_freq: 512
-  eval_freq: 1024
-  n_eval_episodes: 1
+cricket_gym:
+  {STAIRS}:
+    env_kwargs: {{rise: 1.0}}
+    save_freq: 512
+    eval_freq: 1024
+    n_eval_episodes: 1
 """
 
 
@@ -56,6 +58,7 @@ def test_the_shipped_config_is_valid_for_every_env() -> None:
         ({"learning_rate": "exp_1"}, "learning_rate"),
         ({"n_timesteps": 0}, "n_timesteps"),
         ({"policy": "CnnPolicy"}, "policy"),
+        ({"env_kwargs": {"rise": 1}}, "ours go under"),
     ],
 )
 def test_bad_training_configs_name_the_key(entry: dict, message: str) -> None:
@@ -181,3 +184,36 @@ def test_bench_tables_come_from_the_episode_log(tmp_path: Path) -> None:
     gait2, _ = tables_from_log(rows)
     assert gait2[0]["energy_per_m_mean"] != gait[0]["energy_per_m_mean"]
     assert os.path.getsize(tmp_path / "bench_energy_by_rise.png") > 1000
+
+
+def test_rl_zoo3_trains_a_cricket_gym_env(tmp_path: Path) -> None:
+    """The README's zoo command, on a tiny config in the same format as configs/train/ppo.yml
+    (without our activation-name shorthand, which the zoo does not know)."""
+    cfg = tmp_path / "ppo.yml"
+    text = SMALL.replace("n_timesteps: 4096", "n_timesteps: 256")
+    cfg.write_text(text.replace(", activation_fn: tanh", ""))
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.train",
+            "--algo",
+            "ppo",
+            "--env",
+            STAIRS,
+            "--gym-packages",
+            "cricket_gym",
+            "-conf",
+            str(cfg),
+            "-f",
+            str(tmp_path / "logs"),
+            "--eval-freq",
+            "-1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert list((tmp_path / "logs" / "ppo").glob("*/*.zip"))
