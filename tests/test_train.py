@@ -210,6 +210,7 @@ def test_rl_zoo3_trains_a_cricket_gym_env(tmp_path: Path) -> None:
             "--eval-freq",
             "-1",
         ],
+        check=False,
         capture_output=True,
         text=True,
         timeout=600,
