@@ -1,9 +1,12 @@
 //! Run the scripted climbing gait on single steps: `cargo run --release --example climb -- 1 2 3 4`
-//! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move.
+//! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move, CRICKET_CONFIG_DIR to use
+//! another configs/ folder (for tuning the gait).
 use cricket_env::climb::{run_climb, stairs_climb_setup};
 use cricket_env::terrain::StairsSpec;
 fn main() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
+    let default_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs").to_string();
+    // CRICKET_CONFIG_DIR points the example at another configs/ (for tuning the gait).
+    let dir = std::env::var("CRICKET_CONFIG_DIR").unwrap_or(default_dir);
     let args: Vec<f64> = std::env::args()
         .skip(1)
         .map(|a| a.parse().unwrap())
@@ -13,7 +16,7 @@ fn main() {
             rise_ht: rise,
             ..Default::default()
         };
-        let (mut sim, g) = stairs_climb_setup(dir.as_ref(), stairs).unwrap();
+        let (mut sim, g) = stairs_climb_setup(std::path::Path::new(&dir), stairs).unwrap();
         let t = std::time::Instant::now();
         let rep = run_climb(&mut sim, &g, 20).unwrap();
         let s = sim.state();
