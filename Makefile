@@ -47,6 +47,7 @@ bench: $(VENV)/.deps
 	$(PY) tools/bench_reference.py
 	$(MAKE) setup
 	$(PY) tools/bench_envs.py
+	$(PY) tools/bench_train.py
 	$(CARGO) bench -p cricket_env --bench sim
 
 lint: $(VENV)/.deps
