@@ -8,6 +8,7 @@ compares.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -104,9 +105,12 @@ def run_episodes(
     finally:
         env.close()
     if video is not None:
-        frames = sorted((Path(video).parent / (Path(video).stem + "_frames")).glob("*.mp4"))
+        folder = Path(video).parent / (Path(video).stem + "_frames")
+        frames = sorted(folder.glob("*.mp4"))
         if frames:
             os.replace(frames[0], video)
+        with contextlib.suppress(OSError):  # only if nothing else is in it
+            folder.rmdir()
     return out
 
 
