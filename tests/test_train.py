@@ -218,3 +218,14 @@ def test_rl_zoo3_trains_a_cricket_gym_env(tmp_path: Path) -> None:
     )
     assert out.returncode == 0, out.stderr[-3000:]
     assert list((tmp_path / "logs" / "ppo").glob("*/*.zip"))
+
+
+def test_evaluate_writes_a_video_of_a_pretrained_policy(tmp_path: Path) -> None:
+    from cricket_gym import CONFIG_DIR
+
+    model = CONFIG_DIR.parent / "training" / "pretrained" / "gait_tune.zip"
+    video = tmp_path / "climb.mp4"
+    summary, _ = evaluate(model, episodes=1, video=str(video))
+    assert summary["env_id"] == "cricket_gym/CricketGaitTune-v0"
+    assert video.is_file() and video.stat().st_size > 1000
+    assert not (tmp_path / "climb_frames").exists()
