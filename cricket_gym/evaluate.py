@@ -135,11 +135,11 @@ def fig7_rule(factor: float = 1.0, window_s: float = 1.0, walk_m: float = 0.94) 
     vehicle length (``walk_m``), then roll again. The defaults are
     ``rust_env/src/mode_switch.rs``'s ``ModeSwitchParams``; this mirrors its state machine on
     the environment's decision period."""
-    state = {"above_s": 0.0, "walk_from": None}
+    state: dict[str, Any] = {}
 
     def policy(obs: npt.NDArray[np.float32], info: Mapping[str, Any]) -> np.int64:
-        if "period_distance_m" not in info:  # first step of an episode
-            state.update(above_s=0.0, walk_from=None)
+        if float(info.get("time_s", 0.0)) == 0.0:  # the reset's info: a new episode
+            state.update(above_s=0.0, walk_from=None, t=0.0)
         dist = float(info.get("distance_m", 0.0))
         if state["walk_from"] is not None:
             if dist - state["walk_from"] < walk_m:
@@ -147,7 +147,7 @@ def fig7_rule(factor: float = 1.0, window_s: float = 1.0, walk_m: float = 0.94) 
             state.update(walk_from=None, above_s=0.0)
         e_r = float(info.get("rolling_energy_per_m", 0.0))
         e_w = float(info.get("walking_energy_per_m", math.inf))
-        period = float(info.get("time_s", 0.0)) - state.get("t", 0.0)
+        period = float(info.get("time_s", 0.0)) - state["t"]
         state["t"] = float(info.get("time_s", 0.0))
         state["above_s"] = state["above_s"] + period if e_r > factor * e_w else 0.0
         if state["above_s"] >= window_s:

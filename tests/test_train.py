@@ -229,3 +229,13 @@ def test_evaluate_writes_a_video_of_a_pretrained_policy(tmp_path: Path) -> None:
     assert summary["env_id"] == "cricket_gym/CricketGaitTune-v0"
     assert video.is_file() and video.stat().st_size > 1000
     assert not (tmp_path / "climb_frames").exists()
+
+
+def test_the_fig7_rule_starts_every_episode_afresh() -> None:
+    """One rule object over several episodes (as the bench uses it): the same course gives
+    the same episode the second time."""
+    rule = fig7_rule()
+    # The bench's first course: the rule switches to walking on it.
+    a, b = run_episodes("cricket_gym/CricketModeSwitch-v0", rule, [10000, 10000], name="rule")
+    assert a.switches >= 1
+    assert (a.switches, a.energy_j, a.steps) == (b.switches, b.energy_j, b.steps)
