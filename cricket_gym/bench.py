@@ -62,8 +62,9 @@ def _gait_runs(models: Path) -> list[tuple[str, str, Any]]:
 def collect(models: Path, seeds: int, courses: int) -> list[Episode]:
     """Run every episode of the benchmark."""
     log: list[Episode] = []
+    gait_runs = _gait_runs(models)  # the models load once, for every rise
     for rise in RISES_HT + HELD_OUT_HT:
-        for name, env_id, policy in _gait_runs(models):
+        for name, env_id, policy in gait_runs:
             log += run_episodes(
                 env_id,
                 policy,

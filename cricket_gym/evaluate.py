@@ -116,8 +116,7 @@ def run_episodes(
 
 def zero_policy(env_id: str) -> Policy:
     """The scripted baseline: zero residual (stairs), zero tuning (gait), always roll."""
-    space = gym.spec(env_id)
-    env = gym.make(space.id)
+    env = gym.make(env_id)
     act_space = env.action_space
     env.close()
     zero = np.zeros(act_space.shape, dtype=np.float32) if act_space.shape else 0

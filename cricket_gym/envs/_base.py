@@ -143,19 +143,22 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         height: int = 480,
         **task_overrides: Any,
     ) -> None:
-        EzPickle.__init__(
-            self,
+        env_kwargs = dict(
             rise=rise,
             tread_m=tread_m,
             n_steps=n_steps,
             friction=friction,
             domain_randomization=domain_randomization,
             config=config,
+            **task_overrides,
+        )
+        EzPickle.__init__(
+            self,
             config_dir=config_dir,
             render_mode=render_mode,
             width=width,
             height=height,
-            **task_overrides,
+            **env_kwargs,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(
@@ -164,16 +167,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
             )
         self.render_mode = render_mode
         self._width, self._height = width, height
-        docs = self.config_docs(
-            rise=rise,
-            tread_m=tread_m,
-            n_steps=n_steps,
-            friction=friction,
-            domain_randomization=domain_randomization,
-            config=config,
-            **task_overrides,
-        )
-        self._core = _core.BatchEnv(self._task, str(_config_dir(config_dir)), docs, 1)
+        self._core = make_core(type(self), 1, None, False, config_dir, **env_kwargs)
         self.observation_space, self.action_space = spaces_of(self._core)
         self._obs = np.zeros((1, self._core.obs_dim), dtype=np.float32)
         self._rew = np.zeros(1, dtype=np.float64)

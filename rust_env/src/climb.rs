@@ -895,11 +895,6 @@ impl<'a> Climber<'a> {
         self.r.hook = Some(hook);
     }
 
-    /// Whether the track of `leg` rests on the top level.
-    pub fn leg_on_top(&self, leg: usize) -> bool {
-        self.on_top(leg)
-    }
-
     /// The gait parameters in force.
     pub fn params(&self) -> &GaitParams {
         &self.p

@@ -267,7 +267,6 @@ impl EnvConfig {
                 format!("must be in [1, 20], got {}", self.n_steps),
             ));
         }
-        non_negative(src, "friction", self.friction)?;
         in_range(src, "friction", self.friction, 0.0, 3.0)?;
         let r = &self.randomize;
         r.mass_scale.check(src, "randomize.mass_scale", 0.5, 2.0)?;

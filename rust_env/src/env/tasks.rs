@@ -310,7 +310,7 @@ impl Tracker {
         let e = &s.energy;
         let energy_j = e.total_j - self.e0.total_j;
         let distance_m = e.distance_m - self.e0.distance_m;
-        let mut info = Info {
+        Info {
             values: vec![
                 ("energy_j", energy_j),
                 ("energy_mech_j", e.mech_j - self.e0.mech_j),
@@ -339,9 +339,7 @@ impl Tracker {
                 },
             )],
             actuator_log: self.log.then(|| s.actuator_log.clone()),
-        };
-        info.values.shrink_to_fit();
-        info
+        }
     }
 
     fn x_start(&self) -> f64 {
@@ -684,15 +682,15 @@ impl StepHook for TuneHook<'_> {
 
     fn loop_start(&mut self, sim: &Simulation, leg: usize, params: &mut GaitParams) -> Result<()> {
         let s = sim.state();
-        if self.first {
-            self.first = false;
-            let out = self.out(s, leg, params, 0.0, false);
-            self.ctx.reply(out);
+        // The first loop start answers the reset (reward 0); later ones end a loop.
+        let reward = if self.first {
+            0.0
         } else {
-            let (_, _, r) = self.loop_result(s);
-            let out = self.out(s, leg, params, r, false);
-            self.ctx.reply(out);
-        }
+            self.loop_result(s).2
+        };
+        self.first = false;
+        let out = self.out(s, leg, params, reward, false);
+        self.ctx.reply(out);
         let a = self.ctx.next_action(sim)?;
         let b = &self.ctx.cfg.gait_bounds;
         let base = tune_values(&self.base);
@@ -808,6 +806,8 @@ struct Switcher<'c> {
     want: Mode,
     mode_since_s: f64,
     period_steps: usize,
+    /// Control period (s).
+    dt: f64,
     steps: usize,
     period_e0: f64,
     period_d0: f64,
@@ -854,34 +854,31 @@ impl Switcher<'_> {
         o
     }
 
-    fn out(&self, s: &State, reward: f64, terminated: bool) -> StepOut {
+    /// The running period's efficiency reward: minus its energy per metre, scaled.
+    fn efficiency(&self, s: &State) -> f64 {
+        let c = &self.ctx.cfg.efficiency;
         let e = s.energy.total_j - self.period_e0;
         let d = s.energy.distance_m - self.period_d0;
-        let c = &self.ctx.cfg.efficiency;
+        -c.energy_per_m_scale * e / d.max(c.min_distance_m)
+    }
+
+    /// The answer to the agent: the efficiency reward plus `terminal` (bonus or penalty).
+    fn out(&self, s: &State, terminal: f64, terminated: bool) -> StepOut {
+        let efficiency = self.efficiency(s);
+        let reward = efficiency + terminal;
+        let rise = self.rise_ahead(s);
         let mut info = self.tr.energy_info(s);
         info.values.extend([
-            ("period_energy_j", e),
-            ("period_distance_m", d),
+            ("period_energy_j", s.energy.total_j - self.period_e0),
+            ("period_distance_m", s.energy.distance_m - self.period_d0),
             ("rolling_energy_per_m", self.e_r()),
-            (
-                "walking_energy_per_m",
-                self.table.predict(self.rise_ahead(s)),
-            ),
-            ("rise_ahead_m", self.rise_ahead(s)),
+            ("walking_energy_per_m", self.table.predict(rise)),
+            ("rise_ahead_m", rise),
             ("mode", f64::from(u8::from(self.mode == Mode::Walk))),
             ("switches", self.switches as f64),
-            (
-                "walk_time_s",
-                self.walk_steps as f64 * s.time_s.max(0.0) / s.steps.max(1) as f64,
-            ),
-            (
-                "reward_efficiency",
-                -c.energy_per_m_scale * e / d.max(c.min_distance_m),
-            ),
-            (
-                "reward_terminal",
-                reward + c.energy_per_m_scale * e / d.max(c.min_distance_m),
-            ),
+            ("walk_time_s", self.walk_steps as f64 * self.dt),
+            ("reward_efficiency", efficiency),
+            ("reward_terminal", terminal),
         ]);
         StepOut {
             obs: self.obs(s),
@@ -910,15 +907,12 @@ impl Switcher<'_> {
             return Ok(());
         }
         let c = &self.ctx.cfg.efficiency;
-        let e = s.energy.total_j - self.period_e0;
-        let d = s.energy.distance_m - self.period_d0;
-        let mut reward = -c.energy_per_m_scale * e / d.max(c.min_distance_m);
-        match &end {
-            Some(End::Success) => reward += c.success_bonus,
-            Some(End::Failure(_)) => reward -= c.failure_penalty,
-            None => {}
-        }
-        let out = self.out(s, reward, end.is_some());
+        let terminal = match &end {
+            Some(End::Success) => c.success_bonus,
+            Some(End::Failure(_)) => -c.failure_penalty,
+            None => 0.0,
+        };
+        let out = self.out(s, terminal, end.is_some());
         self.ctx.reply(out);
         if end.is_some() {
             return Err(Error::Interrupted("episode ended".into()));
@@ -964,6 +958,7 @@ fn mode_switch_episode(ctx: &mut Ctx, setup: Setup) -> Result<()> {
         want: Mode::Roll,
         mode_since_s: s.time_s,
         period_steps: ((cfg.decision_period_s / dt).round() as usize).max(1),
+        dt,
         steps: 0,
         period_e0: s.energy.total_j,
         period_d0: s.energy.distance_m,
