@@ -75,7 +75,7 @@
     <child link="fl_link2"/>
     <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.1416" upper="3.1416" effort="40" velocity="3.3"/>
+    <limit lower="-4.4" upper="4.4" effort="40" velocity="3.3"/>
   </joint>
   <link name="fl_link3">
     <inertial>
@@ -157,7 +157,7 @@
     <child link="fr_link2"/>
     <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.1416" upper="3.1416" effort="40" velocity="3.3"/>
+    <limit lower="-4.4" upper="4.4" effort="40" velocity="3.3"/>
   </joint>
   <link name="fr_link3">
     <inertial>
@@ -239,7 +239,7 @@
     <child link="rl_link2"/>
     <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.1416" upper="3.1416" effort="40" velocity="3.3"/>
+    <limit lower="-4.4" upper="4.4" effort="40" velocity="3.3"/>
   </joint>
   <link name="rl_link3">
     <inertial>
@@ -321,7 +321,7 @@
     <child link="rr_link2"/>
     <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.1416" upper="3.1416" effort="40" velocity="3.3"/>
+    <limit lower="-4.4" upper="4.4" effort="40" velocity="3.3"/>
   </joint>
   <link name="rr_link3">
     <inertial>

@@ -77,7 +77,13 @@ const MAX_AIR_JOINT_JUMP_RAD: f64 = 3.2;
 /// Largest change of the yaw joint (θ1) in one move (rad): the leg stays in its plane.
 const MAX_YAW_JUMP_RAD: f64 = 0.5;
 /// How far the wrist stays outboard of the shoulder along x (m).
-const WRIST_OUTBOARD_M: f64 = -0.06;
+const WRIST_OUTBOARD_M: f64 = -0.15;
+/// Differential belt speed per radian of heading error while rolling, as a share of the
+/// belt speed.
+const YAW_GAIN: f64 = 5.0;
+/// Least height of a leg's upper links above the terrain (m): their capsule radius, 0.025 m
+/// (`configs/robot/cricket.urdf`), plus 1.5 cm.
+const LINK_CLEARANCE_M: f64 = 0.04;
 /// Sampling step of the height map along a footprint (m).
 const SAMPLE_M: f64 = 0.01;
 
@@ -127,6 +133,11 @@ pub struct Climber<'a> {
     lift_leg: std::cell::Cell<Option<usize>>,
     /// Why each leg's last planned step was not possible (for the stall message).
     why: std::cell::RefCell<[String; 4]>,
+    /// The line the robot climbs along (world y of the body at the start, m): tracks land at
+    /// fixed offsets from it, whatever side shift the body has at the time.
+    centre_y: f64,
+    /// Hypothetical slide of each leg's contacts along x (m) while a plan is tried.
+    contact_shift: std::cell::Cell<[f64; 4]>,
 }
 
 fn body_rotation(quat: &[f64; 4]) -> UnitQuaternion<f64> {
@@ -173,6 +184,8 @@ impl<'a> Climber<'a> {
             verbose: std::env::var_os("CRICKET_CLIMB_VERBOSE").is_some(),
             lift_leg: std::cell::Cell::new(None),
             why: Default::default(),
+            contact_shift: std::cell::Cell::new([0.0; 4]),
+            centre_y: pos.y,
         })
     }
 
@@ -230,6 +243,27 @@ impl<'a> Climber<'a> {
         (0..=8).all(|i| {
             let p = pos + rot * (wrist + (tip - wrist) * (i as f64 / 8.0));
             p.z >= t.height_at(p.x, p.y) + self.track_r - self.p.press_m - 0.003
+        })
+    }
+
+    /// Whether the upper links (shoulder to wrist) of a leg at joint angles `q` stay
+    /// `LINK_CLEARANCE_M` above the terrain: a leg whose link rests on a step's edge carries
+    /// the robot on it, outside the tracks' support polygon.
+    fn links_clear(
+        &self,
+        leg: usize,
+        q: &[f64; 4],
+        pos: &Vector3<f64>,
+        rot: &UnitQuaternion<f64>,
+    ) -> bool {
+        let f = self.r.legs.legs[leg].frames(q);
+        let t = self.r.sim.terrain();
+        (1..3).all(|seg| {
+            let (a, b) = (f[seg].translation.vector, f[seg + 1].translation.vector);
+            (0..=6).all(|i| {
+                let p = pos + rot * (a + (b - a) * (i as f64 / 6.0));
+                p.z >= t.height_at(p.x, p.y) + LINK_CLEARANCE_M
+            })
         })
     }
 
@@ -328,6 +362,8 @@ impl<'a> Climber<'a> {
                             "the knee would be nearly straight".to_string()
                         } else if !self.track_clear(leg, &q, &pos, &rot) {
                             "the track would dip into the terrain".to_string()
+                        } else if !self.links_clear(leg, &q, &pos, &rot) {
+                            "a link would rest on the terrain".to_string()
                         } else {
                             return Ok(q);
                         }
@@ -402,29 +438,31 @@ impl<'a> Climber<'a> {
             self.level();
         }
         if self.verbose {
-            let s = self.r.sim.state();
-            eprintln!(
-                "t {:6.2} ph {} body plan ({:.3},{:.3},{:.3}) act ({:.3},{:.3},{:.3}) lev ({:.3},{:.3},{:.3}) margin {:.3} feet {}",
-                s.time_s, self.r.phase, body.x, body.y, body.z, s.body_pos[0], s.body_pos[1], s.body_pos[2],
-                self.lev.x, self.lev.y, self.lev.z, s.stability_margin_m,
-                feet.iter().map(|f| format!("({:.3},{:.3})", f.x, f.z)).collect::<Vec<_>>().join(" ")
-            );
-            let rot = body_rotation(&s.body_quat);
-            let pos = Vector3::from(s.body_pos);
-            let act: Vec<String> = (0..4)
-                .map(|leg| {
-                    let ql: [f64; 4] = std::array::from_fn(|j| s.q[leg * 4 + j]);
-                    let t = pos + rot * self.r.legs.legs[leg].tip_body(&ql);
-                    format!("({:.3},{:.3},{:.3})", t.x, t.y, t.z)
-                })
-                .collect();
-            eprintln!(
-                "      actual tips {} belts {:?}",
-                act.join(" "),
-                s.track_speed
-            );
+            self.print_state(&body);
         }
         Ok(())
+    }
+
+    /// Print the planned and measured body and tracks (for tuning).
+    fn print_state(&self, body: &Vector3<f64>) {
+        let s = self.r.sim.state();
+        let f = &self.feet;
+        eprintln!(
+            "t {:6.2} ph {} body plan ({:.3},{:.3},{:.3}) act ({:.3},{:.3},{:.3}) lev ({:.3},{:.3},{:.3}) margin {:.3} feet {}",
+            s.time_s, self.r.phase, body.x, body.y, body.z, s.body_pos[0], s.body_pos[1], s.body_pos[2],
+            self.lev.x, self.lev.y, self.lev.z, s.stability_margin_m,
+            f.iter().map(|f| format!("({:.3},{:.3})", f.x, f.z)).collect::<Vec<_>>().join(" ")
+        );
+        let rot = body_rotation(&s.body_quat);
+        let pos = Vector3::from(s.body_pos);
+        let act: Vec<String> = (0..4)
+            .map(|leg| {
+                let ql: [f64; 4] = std::array::from_fn(|j| s.q[leg * 4 + j]);
+                let t = pos + rot * self.r.legs.legs[leg].tip_body(&ql);
+                format!("({:.3},{:.3},{:.3})", t.x, t.y, t.z)
+            })
+            .collect();
+        eprintln!("      actual tips {} belts {:?}", act.join(" "), s.track_speed);
     }
 
     /// The body height for a body centre at x: above its supports, and above the terrain.
@@ -465,14 +503,16 @@ impl<'a> Climber<'a> {
     /// then moves `leg_dx` forward: the smaller of the margins at lift-off and touch-down.
     fn predicted_margin(&self, leg: usize, dx: f64, dy: f64, leg_dx: f64) -> f64 {
         let s = self.r.sim.state();
+        let shift = self.contact_shift.get();
         let contacts: Vec<[f64; 2]> = s
             .contact_points
             .iter()
             .zip(&s.contact_legs)
             .filter(|&(_, &l)| l != leg)
-            .map(|(p, _)| [p[0], p[1]])
+            .map(|(p, &l)| [p[0] + shift[l], p[1]])
             .collect();
-        let com = [s.com[0] + COM_SHARE * dx, s.com[1] + COM_SHARE * dy];
+        let slid: f64 = shift.iter().sum::<f64>() * LEG_SHARE;
+        let com = [s.com[0] + COM_SHARE * dx + slid, s.com[1] + COM_SHARE * dy];
         let moved = [com[0] + LEG_SHARE * leg_dx, com[1]];
         stability_margin(com, &contacts).min(stability_margin(moved, &contacts))
     }
@@ -572,6 +612,16 @@ impl<'a> Climber<'a> {
             / 3.0;
         let dy_side = (gy - self.body.y).clamp(-self.p.max_side_shift_m, self.p.max_side_shift_m);
         let mut out = Vec::new();
+        if std::env::var_os("P3DBG").is_some() {
+            for dy in [0.0, dy_side] {
+                let row: Vec<String> = dxs.iter().filter(|d| (*d * 100.0).round() as i64 % 5 == 0).map(|&dx| {
+                    let b = Vector3::new(x0 + dx, self.body.y + dy, self.body_z(x0 + dx));
+                    let ik = match self.all_targets(&self.feet, &b) { Ok(_) => "ok".to_string(), Err(e) => { let m = e.to_string(); if std::env::var_os("P3DBG2").is_some() && leg == 3 { eprintln!("        {dx:+.2} {dy:+.2}: {m}"); } m[m.find("leg ").unwrap_or(0)..].chars().take(6).collect() } };
+                    format!("{dx:+.2}:{:.3}:{ik}", self.predicted_margin(leg, dx, dy, leg_dx))
+                }).collect();
+                eprintln!("      leg {leg} dy {dy:+.3} {}", row.join(" "));
+            }
+        }
         for dy in [0.0, dy_side] {
             for &dx in &dxs {
                 let b = Vector3::new(x0 + dx, self.body.y + dy, self.body_z(x0 + dx));
@@ -766,11 +816,202 @@ impl<'a> Climber<'a> {
         Ok(true)
     }
 
-    /// Nominal lateral position of a leg's tip (world y, m): the body's y plus or minus
-    /// `foot_y_m` (left legs are fl and rl).
+    /// Slide planted tracks along the ground: leg i's tip moves `dxs[i]` forward, its belt
+    /// driving it at the tip's speed while the leg follows, and the body moves `body_dx`
+    /// (its height from [`Climber::body_z`]). All four tracks stay on the ground, so the
+    /// support polygon changes without a lift. With every `dxs[i] == body_dx` the joints do
+    /// not move: the robot rolls.
+    fn slide(&mut self, dxs: [f64; 4], body_dx: f64) -> Result<()> {
+        let dist = dxs.iter().chain([&body_dx]).fold(0.0f64, |m, d| m.max(d.abs()));
+        if dist < 1e-4 {
+            return Ok(());
+        }
+        let n = (dist / 0.01).ceil() as usize;
+        let mut qs = vec![self.r.targets];
+        let mut feet = self.feet;
+        let mut body = self.body;
+        // A roll (every track and the body by the same distance) keeps the joints still.
+        let roll = dxs.iter().all(|d| (d - body_dx).abs() < 1e-9);
+        for k in 1..=n {
+            let f = k as f64 / n as f64;
+            for leg in 0..4 {
+                feet[leg].x = self.feet[leg].x + f * dxs[leg];
+            }
+            body.x = self.body.x + f * body_dx;
+            if roll {
+                qs.push(self.r.targets);
+                continue;
+            }
+            body.z = self.body_z(body.x);
+            let mut q = [0.0; N_JOINTS];
+            for leg in 0..4 {
+                let seed: [f64; 4] = std::array::from_fn(|j| qs[k - 1][leg * 4 + j]);
+                let ql = self.leg_ik_from(leg, &feet[leg], &body, &seed)?;
+                q[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
+            }
+            qs.push(q);
+        }
+        // Smoothstep in time: the belts and the joints start and stop together.
+        let dur = 1.875 * dist / self.p.slide_speed_m_s;
+        let progress = move |t: f64| {
+            let u = (t / dur).clamp(0.0, 1.0);
+            (
+                u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
+                30.0 * u * u * (1.0 - u) * (1.0 - u) / dur,
+            )
+        };
+        let goal = qs[n];
+        let targets_at = |t: f64, out: &mut [f64]| {
+            let x = progress(t).0 * n as f64;
+            let i = (x.floor() as usize).min(n - 1);
+            let w = x - i as f64;
+            for (j, o) in out.iter_mut().enumerate() {
+                *o = qs[i][j] + w * (qs[i + 1][j] - qs[i][j]);
+            }
+        };
+        // A roll steers square to the riser (heading 0): the tracks straddling the edge grip
+        // unevenly and would turn the robot.
+        let speeds_at = |t: f64, s: &crate::sim::State| {
+            let v = progress(t).1;
+            let mut out = dxs.map(|d| d * v);
+            if roll {
+                let yaw = body_rotation(&s.body_quat).euler_angles().2;
+                let dv = (YAW_GAIN * yaw).clamp(-0.5, 0.5) * (body_dx * v).abs();
+                for (leg, o) in out.iter_mut().enumerate() {
+                    *o += if leg % 2 == 0 { dv } else { -dv };
+                }
+            }
+            out
+        };
+        self.r.drive(dur, targets_at, &speeds_at, &goal)?;
+        self.r.hold(self.p.settle_s)?;
+        self.feet = feet;
+        self.body = body;
+        self.level();
+        if self.verbose {
+            eprintln!("  slid {dxs:.3?}, body {body_dx:.3}");
+            self.print_state(&self.body);
+        }
+        Ok(())
+    }
+
+    /// [`Climber::plan_step`] as if the tracks had first slid by `dxs` (see
+    /// [`Climber::slide`]).
+    fn plan_slid(
+        &mut self,
+        leg: usize,
+        dxs: [f64; 4],
+        lo: f64,
+        hi: f64,
+        want: f64,
+    ) -> Option<(f64, f64, Vector3<f64>)> {
+        let saved = self.feet;
+        for (f, d) in self.feet.iter_mut().zip(&dxs) {
+            f.x += d;
+        }
+        self.contact_shift.set(dxs);
+        let plan = self.plan_step(leg, lo, hi, want);
+        self.contact_shift.set([0.0; 4]);
+        self.feet = saved;
+        plan
+    }
+
+    /// x of the first riser ahead of `x` on the line y, above `level` (m).
+    fn riser_ahead(&self, x: f64, y: f64, level: f64) -> Option<f64> {
+        let t = self.r.sim.terrain();
+        (0..300)
+            .map(|i| x + i as f64 * 0.005)
+            .find(|&xi| t.height_at(xi, y) > level + 0.01)
+    }
+
+    /// Phases 2 and 3 on rolling belts ([`GaitParams::roll_phase2`]): with the front tracks
+    /// up, the robot rolls until the leading rear track is `riser_gap_m` from the riser, the
+    /// other rear track slides up beside it, then each rear leg (left, then right) steps up,
+    /// the front tracks sliding first where that gives the lift its margin and reach.
+    fn roll_and_step_up(&mut self) -> Result<()> {
+        self.r.phase = 2;
+        let level = |c: &Self, leg: usize| c.feet[leg].z - c.track_r + c.p.press_m;
+        let stop = |c: &Self, leg: usize| -> Result<f64> {
+            let f = c.feet[leg];
+            let x = c.riser_ahead(f.x, f.y, level(c, leg)).ok_or_else(|| {
+                Error::invalid("climb", format!("no riser ahead of rear leg {leg}"))
+            })?;
+            Ok(x - c.p.riser_gap_m - c.track_r - c.track_len)
+        };
+        // Centre the body between the tracks (a lift's side shift may have left it aside).
+        self.move_body(self.body.x, self.centre_y)?;
+        let (s2, s3) = (stop(self, 2)?, stop(self, 3)?);
+        let roll = (s2 - self.feet[2].x).min(s3 - self.feet[3].x);
+        if roll > 0.0 {
+            self.slide([roll; 4], roll)?;
+        }
+        let (s2, s3) = (stop(self, 2)?, stop(self, 3)?);
+        let mut dxs = [0.0; 4];
+        dxs[2] = (s2 - self.feet[2].x).max(0.0);
+        dxs[3] = (s3 - self.feet[3].x).max(0.0);
+        self.slide(dxs, 0.0)?;
+        self.r.phase = 3;
+        let riser = self
+            .riser_ahead(self.feet[2].x, self.feet[2].y, level(self, 2))
+            .unwrap_or(self.feet[2].x);
+        let q = self.p.step_up.clone();
+        self.p.lift_margin_m = q.lift_margin_m;
+        self.p.max_side_shift_m = q.max_side_shift_m;
+        self.p.min_supported_track_m = q.min_supported_track_m;
+        if let Some(h) = q.body_height_m {
+            self.p.body_height_m = h;
+        }
+        // The step-up stance: body forward over the riser, front tracks slid to a reach that
+        // leaves the body room to shift (the rear tracks stay at the riser's foot).
+        let db = riser + q.body_ahead_m - self.body.x;
+        let front = (self.feet[0].x + self.feet[1].x) / 2.0;
+        let df = self.body.x + db + q.front_reach_m - front;
+        self.slide([df, df, 0.0, 0.0], db)?;
+        self.move_body(self.body.x, self.centre_y)?;
+        for leg in [2, 3] {
+            if self.on_top(leg) {
+                continue;
+            }
+            let f = self.feet[leg];
+            let (lo, hi) = (f.x + 0.03, f.x + self.p.max_step_m);
+            let want = if self.p.step_up.far { hi } else { lo };
+            let mut found = self.plan_step(leg, lo, hi, want).is_some();
+            if !found {
+                for off in [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15] {
+                    let dxs = [off, off, 0.0, 0.0];
+                    if self.plan_slid(leg, dxs, lo, hi, want).is_some() {
+                        if self.verbose {
+                            eprintln!("  slide front tracks {off:+.2} m for leg {leg}");
+                        }
+                        self.slide(dxs, 0.0)?;
+                        found = true;
+                        break;
+                    }
+                }
+            }
+            if !found || !self.step_to(leg, lo, hi, want)? {
+                let why = self.why.borrow()[leg].clone();
+                return Err(Error::invalid(
+                    "climb",
+                    format!("phase 3: rear leg {leg} cannot step up: {why}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Nominal lateral position of a leg's tip (world y, m): the climb's centre line plus or
+    /// minus `foot_y_m` (left legs are fl and rl).
     fn foot_y(&self, leg: usize) -> f64 {
         let side = if leg == 0 || leg == 2 { 1.0 } else { -1.0 };
-        self.body.y + side * self.p.foot_y_m
+        let y = if is_front(leg) {
+            self.p.front_foot_y_m.unwrap_or(self.p.foot_y_m)
+        } else if self.r.phase == 3 && self.p.roll_phase2 {
+            self.p.step_up.foot_y_m
+        } else {
+            self.p.foot_y_m
+        };
+        self.centre_y + side * y
     }
 
     fn on_top(&self, leg: usize) -> bool {
@@ -799,6 +1040,10 @@ impl<'a> Climber<'a> {
                 return Ok(cycle);
             }
             let front_up = self.on_top(0) && self.on_top(1);
+            if front_up && self.p.roll_phase2 {
+                self.roll_and_step_up()?;
+                continue;
+            }
             self.r.phase = if !front_up { 1 } else { 2 };
             let mut moved = false;
             // With `rear_first`, in Phase 1 the rear legs close up first and the front legs
@@ -828,6 +1073,9 @@ impl<'a> Climber<'a> {
                 moved |= self.step_to(leg, lo, hi, want)?;
             }
             let mut rear_now = false;
+            if self.p.roll_phase2 && self.on_top(0) && self.on_top(1) {
+                continue;
+            }
             for leg in [2, 3] {
                 let f = self.feet[leg];
                 let mate = self.feet[leg - 2];

@@ -85,6 +85,73 @@ pub struct GaitParams {
     /// In Phase 1, walk the rear legs up close before the front legs step up.
     #[serde(default)]
     pub rear_first: bool,
+    /// Phase 2 rolls: once the front tracks are up, all four belts drive the robot forward
+    /// until the rear tracks reach the riser, and planted tracks are slid (belt driven, the
+    /// leg following) to set the stance for the rear legs' step-up; false walks Phase 2 as
+    /// the paper does.
+    #[serde(default)]
+    pub roll_phase2: bool,
+    /// [`GaitParams::foot_y_m`] for the front legs (m): a wider front stance widens the
+    /// triangles the rear legs lift over.
+    #[serde(default)]
+    pub front_foot_y_m: Option<f64>,
+    /// Phase 3 of the rolling gait ([`GaitParams::roll_phase2`]): the rear legs' step-up.
+    #[serde(default)]
+    pub step_up: StepUpParams,
+    /// Peak speed of a rolling or sliding move (m/s).
+    #[serde(default = "default_slide_speed")]
+    pub slide_speed_m_s: f64,
+    /// Gap a rear track's front end keeps from the riser when the Phase 2 roll stops (m).
+    #[serde(default = "default_riser_gap")]
+    pub riser_gap_m: f64,
+}
+
+/// What changes for the rear legs' step-up in Phase 3 of the rolling gait.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepUpParams {
+    /// [`GaitParams::lift_margin_m`] in Phase 3 (m).
+    pub lift_margin_m: f64,
+    /// [`GaitParams::max_side_shift_m`] in Phase 3 (m).
+    pub max_side_shift_m: f64,
+    /// [`GaitParams::min_supported_track_m`] in Phase 3 (m).
+    pub min_supported_track_m: f64,
+    /// [`GaitParams::foot_y_m`] of a rear leg stepping up (m): nearer the centre line keeps
+    /// the COM inside the triangle the other rear leg lifts over.
+    pub foot_y_m: f64,
+    /// [`GaitParams::body_height_m`] in Phase 3 (m); `None` keeps it.
+    #[serde(default)]
+    pub body_height_m: Option<f64>,
+    /// Step as far onto the tread as reaches (true) or to the nearest place (false).
+    #[serde(default)]
+    pub far: bool,
+    /// Where the body centre stands before the rear legs step up: this far past the riser (m).
+    pub body_ahead_m: f64,
+    /// And the front tracks' tips this far ahead of the body centre (m).
+    pub front_reach_m: f64,
+}
+
+impl Default for StepUpParams {
+    fn default() -> Self {
+        StepUpParams {
+            lift_margin_m: 0.02,
+            max_side_shift_m: 0.07,
+            min_supported_track_m: 0.15,
+            foot_y_m: 0.2,
+            body_height_m: None,
+            far: false,
+            body_ahead_m: 0.25,
+            front_reach_m: 0.4,
+        }
+    }
+}
+
+fn default_slide_speed() -> f64 {
+    0.05
+}
+
+fn default_riser_gap() -> f64 {
+    0.03
 }
 
 fn default_front_lift_margin() -> f64 {
@@ -148,6 +215,15 @@ impl GaitParams {
             ("max_side_shift_m", p.max_side_shift_m, -1e-12, 0.3),
             ("min_supported_track_m", p.min_supported_track_m, 0.0, 1.0),
             ("front_lift_margin_m", p.front_lift_margin_m, -1e-12, 0.2),
+            ("slide_speed_m_s", p.slide_speed_m_s, 0.001, 1.0),
+            ("riser_gap_m", p.riser_gap_m, -1e-12, 0.3),
+            ("step_up.lift_margin_m", p.step_up.lift_margin_m, -1e-12, 0.2),
+            ("step_up.max_side_shift_m", p.step_up.max_side_shift_m, -1e-12, 0.3),
+            ("step_up.min_supported_track_m", p.step_up.min_supported_track_m, 0.0, 1.0),
+            ("step_up.foot_y_m", p.step_up.foot_y_m, 0.0, 0.6),
+            ("step_up.body_ahead_m", p.step_up.body_ahead_m, -0.5, 0.5),
+            ("step_up.front_reach_m", p.step_up.front_reach_m, 0.1, 0.7),
+            ("step_up.body_height_m", p.step_up.body_height_m.unwrap_or(0.3), 0.0, 0.6),
         ] {
             in_range(source_name, field, v, lo, hi)?;
         }

@@ -60,14 +60,19 @@ pub const CRICKET_DH: [DhParam; 4] = [
     },
 ];
 
-/// Default lower joint limits θ1..θ4, radians (same for every leg). The ±1.5708 and
-/// ±3.1416 are the rounded limits as specified (a hair beyond ±π/2, ±π), not π constants.
+/// Default lower joint limits θ1..θ4, radians (same for every leg). ASSUMPTION (the paper
+/// gives none): ±1.5708 for θ1 (a hair beyond ±π/2); ±4.4 for θ2, beyond a half turn
+/// either way, because link 2 turns in the leg plane outboard of the body (0.249 m from the
+/// centre line, the body is 0.1425 m wide) and HEBI's X-series actuators turn without a stop,
+/// so a leg may swing its shoulder past straight back (a rear leg reaching over a riser);
+/// ±2.8 for the knee and ankle, which fold against their own links. Same in
+/// `configs/robot/cricket.urdf`.
 #[allow(clippy::approx_constant)]
-pub const CRICKET_LOWER: [f64; 4] = [-1.5708, -3.1416, -2.8, -2.8];
+pub const CRICKET_LOWER: [f64; 4] = [-1.5708, -4.4, -2.8, -2.8];
 
 /// Default upper joint limits θ1..θ4, radians (same for every leg); see [`CRICKET_LOWER`].
 #[allow(clippy::approx_constant)]
-pub const CRICKET_UPPER: [f64; 4] = [1.5708, 3.1416, 2.8, 2.8];
+pub const CRICKET_UPPER: [f64; 4] = [1.5708, 4.4, 2.8, 2.8];
 
 /// Shoulder (frame 0) positions in the body frame, metres, in [`LEG_NAMES`] order
 /// (mount positions of HEBI's Cricket kit).
@@ -111,7 +116,7 @@ pub fn eq1_tip(dh: &[DhParam; 4], q: &[f64; 4]) -> Vector3<f64> {
 }
 
 /// Wraps an angle to (−π, π].
-fn wrap_angle(a: f64) -> f64 {
+pub(crate) fn wrap_angle(a: f64) -> f64 {
     let w = (a + PI).rem_euclid(2.0 * PI) - PI;
     if w <= -PI {
         w + 2.0 * PI
@@ -206,9 +211,9 @@ impl LegKinematics {
     ///
     /// θ1 comes from the target's x, y in frame 0 (`r² = B² + L²`, both signs of `L`), then
     /// θ2, θ3 solve a planar 2R problem at the wrist point `(L − a4 cos φ, z − a4 sin φ)`
-    /// (both elbow branches) and `θ4 = φ − θ2 − θ3`. Angles are wrapped to (−π, π], only
-    /// solutions inside `[lower, upper]` are kept, and the one nearest `seed` (least sum of
-    /// squared joint differences) is returned.
+    /// (both elbow branches) and `θ4 = φ − θ2 − θ3`. Each angle is taken within π of the
+    /// seed's, only solutions inside `[lower, upper]` are kept, and the one nearest `seed`
+    /// (least sum of squared joint differences) is returned.
     ///
     /// # Errors
     /// [`Error::InvalidInput`] for a non-finite target, pitch or seed, or a D-H table
@@ -295,12 +300,12 @@ impl LegKinematics {
                 let theta3 = s3.atan2(c3);
                 let theta2 = v.atan2(u) - (a3 * s3).atan2(a2 + a3 * c3);
                 let theta4 = tip_pitch - theta2 - theta3;
-                candidates.push([
-                    wrap_angle(theta1),
-                    wrap_angle(theta2),
-                    wrap_angle(theta3),
-                    wrap_angle(theta4),
-                ]);
+                // Each angle is taken in the turn nearest the seed's (a joint whose range
+                // exceeds a full turn can reach the same pose two ways).
+                let raw = [theta1, theta2, theta3, theta4];
+                candidates.push(std::array::from_fn(|i| {
+                    seed[i] + wrap_angle(raw[i] - seed[i])
+                }));
             }
         }
         if candidates.is_empty() {

@@ -857,7 +857,9 @@ impl Simulation {
                 let (q, qd, sep, axis) = self.joint_state(k);
                 max_sep = max_sep.max(sep);
                 let j = &self.joints[k];
-                let err = self.state.q_target[k] - q;
+                // The measured angle is wrapped to (−π, π]; a target beyond a half turn (θ2
+                // may go past ±π) is the same pose, so the error is wrapped too.
+                let err = crate::kinematics::wrap_angle(self.state.q_target[k] - q);
                 let lim = j.integral_limit_nm;
                 self.joint_integral[k] =
                     (self.joint_integral[k] + j.ki * err * dt).clamp(-lim, lim);

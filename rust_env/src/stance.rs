@@ -235,7 +235,7 @@ impl<'a> MoveRunner<'a> {
             max_vel: None,
         };
         let traj = JointTrajectory::with_limits(&start, &end, limits, 0.05)?;
-        self.run_for(traj.duration_s() + settle_s, |t, q| traj.positions_at(t, q))?;
+        self.run_for(traj.duration_s() + settle_s, |t, q| traj.positions_at(t, q), None)?;
         self.targets = *goal;
         Ok(self.sim.state().clone())
     }
@@ -243,21 +243,43 @@ impl<'a> MoveRunner<'a> {
     /// Hold the current joint targets for `duration_s`.
     pub fn hold(&mut self, duration_s: f64) -> Result<State> {
         let q0 = self.targets;
-        self.run_for(duration_s, |_, q| q.copy_from_slice(&q0))?;
+        self.run_for(duration_s, |_, q| q.copy_from_slice(&q0), None)?;
+        Ok(self.sim.state().clone())
+    }
+
+    /// Step for `duration_s` with joint targets `targets_at(t, out)` and belt speeds
+    /// `speeds_at(t, state)` (m/s) at time `t` since the start, then take `goal` as the
+    /// targets in force: a move whose belts drive, as when a planted track slides along the
+    /// ground.
+    pub fn drive(
+        &mut self,
+        duration_s: f64,
+        targets_at: impl Fn(f64, &mut [f64]),
+        speeds_at: &dyn Fn(f64, &State) -> [f64; 4],
+        goal: &[f64; N_JOINTS],
+    ) -> Result<State> {
+        self.run_for(duration_s, targets_at, Some(speeds_at))?;
+        self.targets = *goal;
         Ok(self.sim.state().clone())
     }
 
     /// Step for `duration_s`, asking `targets_at(t, out)` for the joint targets at time `t`
-    /// since the start; records margins, body contacts and the trace.
-    fn run_for(&mut self, duration_s: f64, targets_at: impl Fn(f64, &mut [f64])) -> Result<()> {
+    /// since the start, and the belt speeds `speeds_at(t)` (default: `track_speeds`);
+    /// records margins, body contacts and the trace.
+    fn run_for(
+        &mut self,
+        duration_s: f64,
+        targets_at: impl Fn(f64, &mut [f64]),
+        speeds_at: Option<&dyn Fn(f64, &State) -> [f64; 4]>,
+    ) -> Result<()> {
         let dt = self.sim.sim_config().control_period_s();
         let n = (duration_s / dt).ceil() as usize;
         let mut q = self.targets;
         for k in 1..=n {
             targets_at(k as f64 * dt, &mut q);
-            let speeds: [f64; 4] = std::array::from_fn(|i| {
-                self.track_speeds[i] - self.belt_hold_gain * self.belt_travel_m[i]
-            });
+            let cmd = speeds_at.map_or(self.track_speeds, |f| f(k as f64 * dt, self.sim.state()));
+            let speeds: [f64; 4] =
+                std::array::from_fn(|i| cmd[i] - self.belt_hold_gain * self.belt_travel_m[i]);
             let s = match self.hook.as_mut() {
                 Some(h) => {
                     self.clock.phase = self.phase;
@@ -270,12 +292,16 @@ impl<'a> MoveRunner<'a> {
             for (travel, (v, cmd)) in self
                 .belt_travel_m
                 .iter_mut()
-                .zip(s.track_speed.iter().zip(&self.track_speeds))
+                .zip(s.track_speed.iter().zip(&cmd))
             {
                 *travel += (v - cmd) * dt;
             }
             if let Some(t) = &s.termination {
                 return Err(blow_up(t));
+            }
+            if s.stability_margin_m < 0.0 && std::env::var_os("NEGDBG").is_some() {
+                let st = self.legs.stance(&s.q);
+                eprintln!("NEG t {:.2} phase {} margin {:.3} contacts {:?} body z {:.3} pitch? q {:.2?} tips_b {:?}", s.time_s, self.phase, s.stability_margin_m, s.contact_legs, s.body_pos[2], s.body_quat, st.tips.iter().map(|t| format!("{:.3},{:.3}", t.x, t.z)).collect::<Vec<_>>());
             }
             self.min_margin_m = self.min_margin_m.min(s.stability_margin_m);
             self.body_contact_steps += usize::from(s.body_contact);
