@@ -13,10 +13,21 @@
 //!   The front swing backs off the riser, lifts above the tread, rises, swings forward in
 //!   short Cartesian steps (joint-space moves between far-apart poses sag into the edge),
 //!   and puts the track down.
-//! - **Phase 2**: front legs on the tread, rear legs below; the cycle walks the robot forward
-//!   until the rear legs reach the riser.
-//! - **Phase 3**: the rear legs step up (or stand at the foot of the riser on their rear
-//!   ends, the track rising over the edge, then step up).
+//! - **Phase 2** (`roll_phase2: true`, the default): front tracks on the tread, rear tracks
+//!   below. The legs hold still and all four belts roll the robot forward until the leading
+//!   rear track's front end is `riser_gap_m` from the riser; the other rear track then slides
+//!   up beside it (belt driven while its leg follows, [`Climber::slide`]). This departs from
+//!   the paper, which walks Phase 2 (body forward with the rear legs, body back with the
+//!   front legs): on our assumed robot that walk stalls, because the level-track stance is
+//!   0.94 m long and, with the front tracks on the tread, the rear legs' three-leg triangles
+//!   are too narrow for any body shift the legs can reach (measured: a predicted margin of
+//!   at most 0.03-0.06 m against the 0.08 m asked; see the issue notes). `roll_phase2: false`
+//!   keeps the paper's walk.
+//! - **Phase 3**: the step-up stance first (planted tracks slide, the body goes
+//!   `step_up.body_ahead_m` past the riser with the front tips `step_up.front_reach_m` ahead
+//!   of it, and centres on the climb's line), then each rear leg (left, then right) steps up
+//!   with the `step_up` parameters (its own margin, side shift, support and landing width);
+//!   when no body shift gives a lift its margin, the front tracks slide forward or back first.
 //!
 //! Everything that depends on the rise is computed from the terrain height map under and
 //! ahead of the robot (the robot's perception of the step), never from a per-height table:
@@ -34,11 +45,10 @@
 //! with every leg's reason. After every move a leveller corrects part of the body's height,
 //! roll and pitch error (the joints are PD-compliant and sag under load).
 //!
-//! STATUS: Phase 1 works on a 1 h_t step (both front tracks level on the tread, margin > 0
-//! at every step, no body contact); then the rear legs, about 1 m behind the front tips,
-//! cannot lift with the margin and the climb stops. Higher rises fail in Phase 1 (a front
-//! leg's swing catches the riser, or its lift has no margin), some with a negative margin
-//! during a swing.
+//! STATUS: the whole climb of one step works from 0.5 to 1 h_t (1 h_t: 91 s, a margin of
+//! at least 0.013 m at every control step, no body contact). Above about 1.1 h_t the front legs' step
+//! up in Phase 1 fails (a lifted front track stays on the ground and the body is pushed back),
+//! so 2, 3 and 4 h_t are not climbed yet.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -420,7 +430,10 @@ impl<'a> Climber<'a> {
         }
         self.body.x = pos.x;
         self.body.y = pos.y;
-        self.yaw = rot.euler_angles().2;
+        // The plan's heading turns part of the way back to the climbing direction (+x, square
+        // to the risers): planning in the measured heading alone lets the body's yaw drift
+        // through a long climb.
+        self.yaw = (1.0 - self.p.leveller_gain) * rot.euler_angles().2;
         let (roll, pitch, _) = body_rotation(&s.body_quat).euler_angles();
         let g = self.p.leveller_gain;
         self.lev.x = (self.lev.x + g * (self.body.z - s.body_pos[2])).clamp(-0.05, 0.05);
@@ -462,7 +475,11 @@ impl<'a> Climber<'a> {
                 format!("({:.3},{:.3},{:.3})", t.x, t.y, t.z)
             })
             .collect();
-        eprintln!("      actual tips {} belts {:?}", act.join(" "), s.track_speed);
+        eprintln!(
+            "      actual tips {} belts {:?}",
+            act.join(" "),
+            s.track_speed
+        );
     }
 
     /// The body height for a body centre at x: above its supports, and above the terrain.
@@ -612,16 +629,6 @@ impl<'a> Climber<'a> {
             / 3.0;
         let dy_side = (gy - self.body.y).clamp(-self.p.max_side_shift_m, self.p.max_side_shift_m);
         let mut out = Vec::new();
-        if std::env::var_os("P3DBG").is_some() {
-            for dy in [0.0, dy_side] {
-                let row: Vec<String> = dxs.iter().filter(|d| (*d * 100.0).round() as i64 % 5 == 0).map(|&dx| {
-                    let b = Vector3::new(x0 + dx, self.body.y + dy, self.body_z(x0 + dx));
-                    let ik = match self.all_targets(&self.feet, &b) { Ok(_) => "ok".to_string(), Err(e) => { let m = e.to_string(); if std::env::var_os("P3DBG2").is_some() && leg == 3 { eprintln!("        {dx:+.2} {dy:+.2}: {m}"); } m[m.find("leg ").unwrap_or(0)..].chars().take(6).collect() } };
-                    format!("{dx:+.2}:{:.3}:{ik}", self.predicted_margin(leg, dx, dy, leg_dx))
-                }).collect();
-                eprintln!("      leg {leg} dy {dy:+.3} {}", row.join(" "));
-            }
-        }
         for dy in [0.0, dy_side] {
             for &dx in &dxs {
                 let b = Vector3::new(x0 + dx, self.body.y + dy, self.body_z(x0 + dx));
@@ -822,7 +829,10 @@ impl<'a> Climber<'a> {
     /// support polygon changes without a lift. With every `dxs[i] == body_dx` the joints do
     /// not move: the robot rolls.
     fn slide(&mut self, dxs: [f64; 4], body_dx: f64) -> Result<()> {
-        let dist = dxs.iter().chain([&body_dx]).fold(0.0f64, |m, d| m.max(d.abs()));
+        let dist = dxs
+            .iter()
+            .chain([&body_dx])
+            .fold(0.0f64, |m, d| m.max(d.abs()));
         if dist < 1e-4 {
             return Ok(());
         }

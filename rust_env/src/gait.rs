@@ -217,13 +217,33 @@ impl GaitParams {
             ("front_lift_margin_m", p.front_lift_margin_m, -1e-12, 0.2),
             ("slide_speed_m_s", p.slide_speed_m_s, 0.001, 1.0),
             ("riser_gap_m", p.riser_gap_m, -1e-12, 0.3),
-            ("step_up.lift_margin_m", p.step_up.lift_margin_m, -1e-12, 0.2),
-            ("step_up.max_side_shift_m", p.step_up.max_side_shift_m, -1e-12, 0.3),
-            ("step_up.min_supported_track_m", p.step_up.min_supported_track_m, 0.0, 1.0),
+            (
+                "step_up.lift_margin_m",
+                p.step_up.lift_margin_m,
+                -1e-12,
+                0.2,
+            ),
+            (
+                "step_up.max_side_shift_m",
+                p.step_up.max_side_shift_m,
+                -1e-12,
+                0.3,
+            ),
+            (
+                "step_up.min_supported_track_m",
+                p.step_up.min_supported_track_m,
+                0.0,
+                1.0,
+            ),
             ("step_up.foot_y_m", p.step_up.foot_y_m, 0.0, 0.6),
             ("step_up.body_ahead_m", p.step_up.body_ahead_m, -0.5, 0.5),
             ("step_up.front_reach_m", p.step_up.front_reach_m, 0.1, 0.7),
-            ("step_up.body_height_m", p.step_up.body_height_m.unwrap_or(0.3), 0.0, 0.6),
+            (
+                "step_up.body_height_m",
+                p.step_up.body_height_m.unwrap_or(0.3),
+                0.0,
+                0.6,
+            ),
         ] {
             in_range(source_name, field, v, lo, hi)?;
         }

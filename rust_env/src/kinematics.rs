@@ -211,9 +211,9 @@ impl LegKinematics {
     ///
     /// θ1 comes from the target's x, y in frame 0 (`r² = B² + L²`, both signs of `L`), then
     /// θ2, θ3 solve a planar 2R problem at the wrist point `(L − a4 cos φ, z − a4 sin φ)`
-    /// (both elbow branches) and `θ4 = φ − θ2 − θ3`. Each angle is taken within π of the
-    /// seed's, only solutions inside `[lower, upper]` are kept, and the one nearest `seed`
-    /// (least sum of squared joint differences) is returned.
+    /// (both elbow branches) and `θ4 = φ − θ2 − θ3`. Angles are wrapped to (−π, π] or taken
+    /// within π of the seed's, only solutions inside `[lower, upper]` are kept, and the one
+    /// nearest `seed` (least sum of squared joint differences) is returned.
     ///
     /// # Errors
     /// [`Error::InvalidInput`] for a non-finite target, pitch or seed, or a D-H table
@@ -300,9 +300,11 @@ impl LegKinematics {
                 let theta3 = s3.atan2(c3);
                 let theta2 = v.atan2(u) - (a3 * s3).atan2(a2 + a3 * c3);
                 let theta4 = tip_pitch - theta2 - theta3;
-                // Each angle is taken in the turn nearest the seed's (a joint whose range
-                // exceeds a full turn can reach the same pose two ways).
+                // Each angle wrapped to (−π, π], and also taken within π of the seed's (a
+                // joint whose range exceeds a half turn either way reaches the same pose in
+                // two turns; the limits and the distance to the seed choose).
                 let raw = [theta1, theta2, theta3, theta4];
+                candidates.push(raw.map(wrap_angle));
                 candidates.push(std::array::from_fn(|i| {
                     seed[i] + wrap_angle(raw[i] - seed[i])
                 }));

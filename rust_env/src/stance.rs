@@ -93,6 +93,9 @@ impl Stance {
     }
 }
 
+/// Belt speeds (m/s) at time `t` into a move, given the state: see [`MoveRunner::drive`].
+pub type SpeedsAt<'f> = dyn Fn(f64, &State) -> [f64; 4] + 'f;
+
 /// Carries out stance-to-stance moves on a simulation.
 /// Where a scripted move is in the gait, for whoever carries out its control steps.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -235,7 +238,11 @@ impl<'a> MoveRunner<'a> {
             max_vel: None,
         };
         let traj = JointTrajectory::with_limits(&start, &end, limits, 0.05)?;
-        self.run_for(traj.duration_s() + settle_s, |t, q| traj.positions_at(t, q), None)?;
+        self.run_for(
+            traj.duration_s() + settle_s,
+            |t, q| traj.positions_at(t, q),
+            None,
+        )?;
         self.targets = *goal;
         Ok(self.sim.state().clone())
     }
@@ -255,7 +262,7 @@ impl<'a> MoveRunner<'a> {
         &mut self,
         duration_s: f64,
         targets_at: impl Fn(f64, &mut [f64]),
-        speeds_at: &dyn Fn(f64, &State) -> [f64; 4],
+        speeds_at: &SpeedsAt<'_>,
         goal: &[f64; N_JOINTS],
     ) -> Result<State> {
         self.run_for(duration_s, targets_at, Some(speeds_at))?;
@@ -270,7 +277,7 @@ impl<'a> MoveRunner<'a> {
         &mut self,
         duration_s: f64,
         targets_at: impl Fn(f64, &mut [f64]),
-        speeds_at: Option<&dyn Fn(f64, &State) -> [f64; 4]>,
+        speeds_at: Option<&SpeedsAt<'_>>,
     ) -> Result<()> {
         let dt = self.sim.sim_config().control_period_s();
         let n = (duration_s / dt).ceil() as usize;
@@ -298,10 +305,6 @@ impl<'a> MoveRunner<'a> {
             }
             if let Some(t) = &s.termination {
                 return Err(blow_up(t));
-            }
-            if s.stability_margin_m < 0.0 && std::env::var_os("NEGDBG").is_some() {
-                let st = self.legs.stance(&s.q);
-                eprintln!("NEG t {:.2} phase {} margin {:.3} contacts {:?} body z {:.3} pitch? q {:.2?} tips_b {:?}", s.time_s, self.phase, s.stability_margin_m, s.contact_legs, s.body_pos[2], s.body_quat, st.tips.iter().map(|t| format!("{:.3},{:.3}", t.x, t.z)).collect::<Vec<_>>());
             }
             self.min_margin_m = self.min_margin_m.min(s.stability_margin_m);
             self.body_contact_steps += usize::from(s.body_contact);

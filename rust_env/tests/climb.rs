@@ -1,6 +1,7 @@
-//! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: what works so far.
-//! Phase 1 (front legs onto the tread) on a 1 h_t step; the refusal of lifts without margin.
-//! The full climb does not yet succeed (see `rust_env/src/climb.rs`).
+//! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
+//! a 1 h_t step (and of a lower one) with a positive margin at every control step and no body
+//! contact; the refusal of lifts without margin. Rises above about 1.1 h_t do not yet succeed
+//! (see `rust_env/src/climb.rs`).
 mod common;
 use common::*;
 use cricket_env::climb::{run_climb, stairs_climb_setup, ClimbReport};
@@ -42,30 +43,59 @@ fn assert_safe(rep: &ClimbReport) {
     assert!(rep.trace.iter().all(|p| p.margin_m > 0.0));
 }
 
-#[test]
-fn front_legs_step_onto_a_1_ht_tread_with_margin_and_no_body_contact() {
+/// Climb one step of `rise_ht` and check the whole climb: success, every track on the tread,
+/// a positive margin at every control step, no body contact, and the three phases in order.
+fn assert_climbs(rise_ht: f64) {
     let g = gait();
-    let mut sim = step_sim(1.0);
+    let mut sim = step_sim(rise_ht);
     let rep = run_climb(&mut sim, &g, 20).unwrap();
+    let rise = rise_ht * 0.1;
     assert!(
-        (rep.rise_m - 0.1).abs() < 1e-9,
+        (rep.rise_m - rise).abs() < 1e-9,
         "sensed rise {}",
         rep.rise_m
     );
+    assert!(rep.success, "the climb failed: {:?}", rep.failure);
     assert_safe(&rep);
     let h = contact_heights(&sim);
-    for (leg, name) in [(0, "fl"), (1, "fr")] {
+    for (leg, name) in ["fl", "fr", "rl", "rr"].iter().enumerate() {
         assert!(!h[leg].is_empty(), "{name} has no contact");
         assert!(
-            h[leg].iter().all(|&z| z > 0.09),
+            h[leg].iter().all(|&z| z > rise - 0.01),
             "{name} is not on the tread: contact heights {:?}",
             h[leg]
         );
     }
-    // Whatever stopped the climb, it was the gait's own decision, not a blow-up.
-    if let Some(f) = &rep.failure {
-        assert!(f.contains("stalled") || f.contains("refusing"), "{f}");
-    }
+    // Phase 1, then 2, then 3, each for a while; the body ends over the tread.
+    assert!(
+        rep.phase_time_s.iter().all(|&t| t > 5.0),
+        "{:?}",
+        rep.phase_time_s
+    );
+    let phases: Vec<u8> = rep.trace.iter().map(|p| p.phase).collect();
+    assert!(
+        phases.windows(2).all(|w| w[1] >= w[0]),
+        "phases out of order"
+    );
+    assert!(
+        sim.state().body_pos[0] > stairs_riser_x(),
+        "the body is not over the tread"
+    );
+}
+
+/// x of the first riser of the default single step.
+fn stairs_riser_x() -> f64 {
+    StairsSpec::default().run_in_m
+}
+
+#[test]
+fn the_gait_climbs_a_1_ht_step_with_margin_and_no_body_contact() {
+    assert_climbs(1.0);
+}
+
+#[test]
+fn the_gait_climbs_a_half_ht_step_with_the_same_code() {
+    assert_climbs(0.5);
 }
 
 #[test]
