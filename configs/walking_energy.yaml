@@ -3,10 +3,10 @@ source: 'cargo run --release --example walking_table (scripted climb, configs/ga
 points:
 - rise_ht: 0.5
   rise_m: 0.05
-  energy_j_per_m: 1068.8453516539946
+  energy_j_per_m: 977.4776357900199
 - rise_ht: 1.0
   rise_m: 0.1
-  energy_j_per_m: 1300.3572177154347
+  energy_j_per_m: 1198.8677159069618
 - rise_ht: 1.5
   rise_m: 0.15000000000000002
   energy_j_per_m: 3286.788395992075

@@ -55,7 +55,7 @@ ENV_IDS: tuple[tuple[str, str, str, int], ...] = (
         "cricket_gym/CricketStairs-v0",
         "cricket_gym.envs.stairs:CricketStairsEnv",
         "cricket_gym.vector:stairs_vector_env",
-        3000,  # 60 s of 50 Hz control: the scripted 1 h_t climb takes about 40 s
+        5000,  # 100 s of 50 Hz control: the scripted 1 h_t climb takes about 80 s
     ),
     (
         "cricket_gym/CricketGaitTune-v0",

@@ -31,7 +31,7 @@ min_supported_track_m: 0.15  # a planted track rests level on at least this much
 front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows)
 rear_first: false            # Phase 1: walk the rear legs up close before the front legs step up (true leaves the front legs too tucked to lift over the riser)
 roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)
-slide_speed_m_s: 0.05        # peak belt speed of a rolling or sliding move (ASSUMPTION: slow enough that the legs follow the belts)
+slide_speed_m_s: 0.1          # peak belt speed of a rolling or sliding move (ASSUMPTION: half the rolling speed of roll.yaml; the legs follow the belts)
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
 # Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS, tuned on the 1 h_t climb, see
 # docs/results/README.md). The body stands body_ahead_m past the riser with the front tips

@@ -49,7 +49,7 @@ class CricketStairsEnv(CricketEnv):
     ## Episode End
     Terminated on success (all four tracks on the top tread), tipping (tilt above
     ``max_tilt_rad``), body-terrain contact, or a physics blow-up (``info["termination"]``
-    says which). Truncated at 3000 steps (60 s) by the registration's time limit.
+    says which). Truncated at 5000 steps (100 s) by the registration's time limit.
 
     ## Info
     ``energy_j``, ``energy_mech_j``, ``energy_heat_j`` (since reset), ``step_energy_j``,
