@@ -305,3 +305,24 @@ def test_ppo_learns_on_the_native_vector_env() -> None:
     action, _ = model.predict(venv.reset(), deterministic=True)
     assert action.shape == (2, 20)
     venv.close()
+
+
+@pytest.mark.parametrize("env_id", [STAIRS, "cricket_gym/CricketGaitTune-v0"])
+def test_the_scripted_gait_climbs_1_ht_inside_the_environments(env_id: str) -> None:
+    # Zero residual on CricketStairs-v0, and action 0 (climb.yaml's parameters) on
+    # CricketGaitTune-v0, are the scripted gait: it must reach the top tread with all four
+    # tracks, with a positive stability margin, within the registered time limit.
+    env = gym.make(env_id, rise=1.0, domain_randomization=False)
+    obs, info = env.reset(seed=3)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    margins = []
+    for _ in range(env.spec.max_episode_steps):
+        obs, reward, terminated, truncated, info = env.step(action)
+        margins.append(info["stability_margin_m"])
+        if terminated or truncated:
+            break
+    env.close()
+    assert terminated and not truncated, info
+    assert info["success"], info
+    assert min(margins) > 0.0
+    assert 500.0 < info["energy_per_m"] < 5000.0

@@ -538,6 +538,8 @@ impl<'a> Climber<'a> {
     fn lift_margin(&self, leg: usize) -> f64 {
         if is_front(leg) {
             self.p.front_lift_margin_m
+        } else if self.r.phase == 3 && self.p.roll_phase2 {
+            self.p.step_up.lift_margin_m
         } else {
             self.p.lift_margin_m
         }
@@ -965,7 +967,6 @@ impl<'a> Climber<'a> {
             .riser_ahead(self.feet[2].x, self.feet[2].y, level(self, 2))
             .unwrap_or(self.feet[2].x);
         let q = self.p.step_up.clone();
-        self.p.lift_margin_m = q.lift_margin_m;
         self.p.max_side_shift_m = q.max_side_shift_m;
         self.p.min_supported_track_m = q.min_supported_track_m;
         if let Some(h) = q.body_height_m {

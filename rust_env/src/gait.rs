@@ -110,7 +110,8 @@ pub struct GaitParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StepUpParams {
-    /// [`GaitParams::lift_margin_m`] in Phase 3 (m).
+    /// [`GaitParams::lift_margin_m`] for the rear legs in Phase 3 (m); the gait-tuning
+    /// environment's lift-margin action does not change it.
     pub lift_margin_m: f64,
     /// [`GaitParams::max_side_shift_m`] in Phase 3 (m).
     pub max_side_shift_m: f64,
