@@ -313,11 +313,11 @@ def test_the_scripted_gait_climbs_1_ht_inside_the_environments(env_id: str) -> N
     # CricketGaitTune-v0, are the scripted gait: it must reach the top tread with all four
     # tracks, with a positive stability margin, within the registered time limit.
     env = gym.make(env_id, rise=1.0, domain_randomization=False)
-    obs, info = env.reset(seed=3)
+    env.reset(seed=3)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     margins = []
     for _ in range(env.spec.max_episode_steps):
-        obs, reward, terminated, truncated, info = env.step(action)
+        _obs, _reward, terminated, truncated, info = env.step(action)
         margins.append(info["stability_margin_m"])
         if terminated or truncated:
             break

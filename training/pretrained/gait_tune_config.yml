@@ -23,8 +23,8 @@ hyperparameters:
     cricket_gym/CricketGaitTune-v0:
       env_kwargs:
         rise:
+        - 0.6
         - 1.0
-        - 4.0
       eval_freq: 1000
       n_eval_episodes: 3
       save_freq: 1000

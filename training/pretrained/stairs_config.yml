@@ -5,7 +5,7 @@ command: .venv/bin/cricket-gym train --env cricket_gym/CricketStairs-v0 --seed 0
 hyperparameters:
   cricket_gym/CricketStairs-v0:
     n_envs: 2
-    n_timesteps: 50000
+    n_timesteps: 150000
     policy: MlpPolicy
     policy_kwargs:
       net_arch:
@@ -27,8 +27,8 @@ hyperparameters:
     cricket_gym/CricketStairs-v0:
       env_kwargs:
         rise:
+        - 0.6
         - 1.0
-        - 4.0
-      eval_freq: 10000
+      eval_freq: 25000
       n_eval_episodes: 3
-      save_freq: 10000
+      save_freq: 25000
