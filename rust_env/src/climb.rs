@@ -45,12 +45,12 @@
 //! with every leg's reason. After every move a leveller corrects part of the body's height,
 //! roll and pitch error (the joints are PD-compliant and sag under load).
 //!
-//! STATUS: the whole climb of one step works from 0.5 to 1 h_t (1 h_t: 91 s, a margin of
+//! STATUS: the whole climb of one step works from 0.5 to 1 h_t (1 h_t: 77 s, a margin of
 //! at least 0.013 m at every control step, no body contact). Above about 1.1 h_t the front legs' step
 //! up in Phase 1 fails (a lifted front track stays on the ground and the body is pushed back),
 //! so 2, 3 and 4 h_t are not climbed yet.
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
 use std::path::Path;
 
@@ -221,7 +221,7 @@ impl<'a> Climber<'a> {
     /// but never rests across two levels).
     fn footprint_level(&self, leg: usize, x: f64, y: f64) -> Option<f64> {
         let m = self.p.edge_margin_m + self.track_r;
-        let supp = self.p.min_supported_track_m.min(self.track_len);
+        let supp = self.min_supported_track().min(self.track_len);
         let (front_end, back_end) = if is_front(leg) {
             (x, x - self.track_len)
         } else {
@@ -238,41 +238,30 @@ impl<'a> Climber<'a> {
         (level && below).then_some(h0)
     }
 
-    /// Whether the track of a leg at joint angles `q`, on a body at `pos`/`rot`, stays out of
-    /// the terrain (its underside at most `press_m` into it).
-    fn track_clear(
+    /// Whether the chain segments `segs` of a leg (segment i runs from frame i to frame i + 1
+    /// of [`crate::kinematics::LegKinematics::frames`]), sampled at `n` + 1 points each, on a body at
+    /// `pos`/`rot`, stay at least `clearance` above the terrain. Segment 3 is the track (its
+    /// underside may press `press_m` in); segments 1-2 are the upper links, which must stay
+    /// `LINK_CLEARANCE_M` up: a leg whose link rests on a step's edge carries the robot on
+    /// it, outside the tracks' support polygon.
+    fn segments_clear(
         &self,
-        leg: usize,
-        q: &[f64; 4],
+        frames: &[Isometry3<f64>; 5],
+        segs: std::ops::Range<usize>,
+        n: usize,
+        clearance: f64,
         pos: &Vector3<f64>,
         rot: &UnitQuaternion<f64>,
     ) -> bool {
-        let f = self.r.legs.legs[leg].frames(q);
-        let (wrist, tip) = (f[3].translation.vector, f[4].translation.vector);
         let t = self.r.sim.terrain();
-        (0..=8).all(|i| {
-            let p = pos + rot * (wrist + (tip - wrist) * (i as f64 / 8.0));
-            p.z >= t.height_at(p.x, p.y) + self.track_r - self.p.press_m - 0.003
-        })
-    }
-
-    /// Whether the upper links (shoulder to wrist) of a leg at joint angles `q` stay
-    /// `LINK_CLEARANCE_M` above the terrain: a leg whose link rests on a step's edge carries
-    /// the robot on it, outside the tracks' support polygon.
-    fn links_clear(
-        &self,
-        leg: usize,
-        q: &[f64; 4],
-        pos: &Vector3<f64>,
-        rot: &UnitQuaternion<f64>,
-    ) -> bool {
-        let f = self.r.legs.legs[leg].frames(q);
-        let t = self.r.sim.terrain();
-        (1..3).all(|seg| {
-            let (a, b) = (f[seg].translation.vector, f[seg + 1].translation.vector);
-            (0..=6).all(|i| {
-                let p = pos + rot * (a + (b - a) * (i as f64 / 6.0));
-                p.z >= t.height_at(p.x, p.y) + LINK_CLEARANCE_M
+        segs.into_iter().all(|seg| {
+            let (a, b) = (
+                frames[seg].translation.vector,
+                frames[seg + 1].translation.vector,
+            );
+            (0..=n).all(|i| {
+                let p = pos + rot * (a + (b - a) * (i as f64 / n as f64));
+                p.z >= t.height_at(p.x, p.y) + clearance
             })
         })
     }
@@ -326,6 +315,9 @@ impl<'a> Climber<'a> {
         } else {
             MAX_JOINT_JUMP_RAD
         };
+        // How high the track's centre line must stay above the terrain: its radius, less the
+        // press into the surface and 3 mm of slack.
+        let track_floor = self.track_r - self.p.press_m - 0.003;
         // Why the level track (pitch 0) was rejected, for the error message.
         let mut flat_reason = String::new();
         // A front leg lifting off tilts its track tip up about the wrist, as far as it can,
@@ -347,7 +339,8 @@ impl<'a> Climber<'a> {
                 }
                 let reason = match k.ik(&tip_b, sign * mag, &seed) {
                     Ok(q) => {
-                        let wrist = k.frames(&q)[3].translation.vector;
+                        let frames = k.frames(&q);
+                        let wrist = frames[3].translation.vector;
                         // Stay on the seed's branch, with the wrist not far inboard of the
                         // shoulder along x (the walking configuration): a flip to another
                         // branch sweeps the leg through the ground.
@@ -370,9 +363,16 @@ impl<'a> Climber<'a> {
                             "the wrist would pass inboard of the shoulder".to_string()
                         } else if q[2].abs() < MIN_KNEE_RAD {
                             "the knee would be nearly straight".to_string()
-                        } else if !self.track_clear(leg, &q, &pos, &rot) {
+                        } else if !self.segments_clear(&frames, 3..4, 8, track_floor, &pos, &rot) {
                             "the track would dip into the terrain".to_string()
-                        } else if !self.links_clear(leg, &q, &pos, &rot) {
+                        } else if !self.segments_clear(
+                            &frames,
+                            1..3,
+                            6,
+                            LINK_CLEARANCE_M,
+                            &pos,
+                            &rot,
+                        ) {
                             "a link would rest on the terrain".to_string()
                         } else {
                             return Ok(q);
@@ -423,7 +423,7 @@ impl<'a> Climber<'a> {
             self.feet[leg].y = t.y;
             // A track that slid off a level (over an edge) rests where it now is.
             let h = self.r.sim.terrain().height_at(t.x, t.y);
-            let planned = self.feet[leg].z - self.track_r + self.p.press_m;
+            let planned = self.level_of(leg);
             if (h - planned).abs() > 0.02 && (t.z - self.track_r - h).abs() < 0.03 {
                 self.feet[leg].z = h + self.track_r - self.p.press_m;
             }
@@ -486,7 +486,7 @@ impl<'a> Climber<'a> {
     fn body_z(&self, x: f64) -> f64 {
         let support = self.feet.iter().map(|f| f.z).sum::<f64>() / 4.0 - self.track_r
             + self.p.press_m
-            + self.p.body_height_m;
+            + self.body_height();
         let m = 0.05;
         let under = self.r.sim.terrain().max_height_between(
             x - BODY_HALF[0] - m,
@@ -538,7 +538,7 @@ impl<'a> Climber<'a> {
     fn lift_margin(&self, leg: usize) -> f64 {
         if is_front(leg) {
             self.p.front_lift_margin_m
-        } else if self.r.phase == 3 && self.p.roll_phase2 {
+        } else if self.stepping_up() {
             self.p.step_up.lift_margin_m
         } else {
             self.p.lift_margin_m
@@ -576,7 +576,7 @@ impl<'a> Climber<'a> {
             .min(z_air);
         let y1 = self.foot_y(leg);
         // A front track lifting toward a higher level first backs off the riser it faces.
-        let back = if is_front(leg) && h > f.z - self.track_r + self.p.press_m + 0.01 {
+        let back = if is_front(leg) && h > self.level_of(leg) + 0.01 {
             self.p.edge_clearance_m
         } else {
             0.0
@@ -629,7 +629,8 @@ impl<'a> Climber<'a> {
             .map(|l| self.feet[l].y)
             .sum::<f64>()
             / 3.0;
-        let dy_side = (gy - self.body.y).clamp(-self.p.max_side_shift_m, self.p.max_side_shift_m);
+        let side = self.max_side_shift();
+        let dy_side = (gy - self.body.y).clamp(-side, side);
         let mut out = Vec::new();
         for dy in [0.0, dy_side] {
             for &dx in &dxs {
@@ -658,7 +659,7 @@ impl<'a> Climber<'a> {
         want: f64,
     ) -> Option<(f64, f64, Vector3<f64>)> {
         let f = self.feet[leg];
-        let cur_level = f.z - self.track_r + self.p.press_m;
+        let cur_level = self.level_of(leg);
         let n = ((hi - lo) / 0.01).floor().max(-1.0) as i64;
         let mut xs: Vec<(f64, f64)> = (0..=n)
             .map(|i| lo + i as f64 * 0.01)
@@ -714,7 +715,9 @@ impl<'a> Climber<'a> {
             format!(
                 "refusing to lift leg {}: no body shift within {:.3} m (sideways {:.3} m) gives \
                  the other legs a predicted stability margin of {need:.3} m",
-                self.r.legs.legs[leg].name, self.p.max_body_shift_m, self.p.max_side_shift_m
+                self.r.legs.legs[leg].name,
+                self.p.max_body_shift_m,
+                self.max_side_shift()
             )
         } else {
             format!(
@@ -942,10 +945,9 @@ impl<'a> Climber<'a> {
     /// the front tracks sliding first where that gives the lift its margin and reach.
     fn roll_and_step_up(&mut self) -> Result<()> {
         self.r.phase = 2;
-        let level = |c: &Self, leg: usize| c.feet[leg].z - c.track_r + c.p.press_m;
         let stop = |c: &Self, leg: usize| -> Result<f64> {
             let f = c.feet[leg];
-            let x = c.riser_ahead(f.x, f.y, level(c, leg)).ok_or_else(|| {
+            let x = c.riser_ahead(f.x, f.y, c.level_of(leg)).ok_or_else(|| {
                 Error::invalid("climb", format!("no riser ahead of rear leg {leg}"))
             })?;
             Ok(x - c.p.riser_gap_m - c.track_r - c.track_len)
@@ -964,19 +966,14 @@ impl<'a> Climber<'a> {
         self.slide(dxs, 0.0)?;
         self.r.phase = 3;
         let riser = self
-            .riser_ahead(self.feet[2].x, self.feet[2].y, level(self, 2))
+            .riser_ahead(self.feet[2].x, self.feet[2].y, self.level_of(2))
             .unwrap_or(self.feet[2].x);
-        let q = self.p.step_up.clone();
-        self.p.max_side_shift_m = q.max_side_shift_m;
-        self.p.min_supported_track_m = q.min_supported_track_m;
-        if let Some(h) = q.body_height_m {
-            self.p.body_height_m = h;
-        }
         // The step-up stance: body forward over the riser, front tracks slid to a reach that
         // leaves the body room to shift (the rear tracks stay at the riser's foot).
-        let db = riser + q.body_ahead_m - self.body.x;
+        let (ahead, reach) = (self.p.step_up.body_ahead_m, self.p.step_up.front_reach_m);
+        let db = riser + ahead - self.body.x;
         let front = (self.feet[0].x + self.feet[1].x) / 2.0;
-        let df = self.body.x + db + q.front_reach_m - front;
+        let df = self.body.x + db + reach - front;
         self.slide([df, df, 0.0, 0.0], db)?;
         self.move_body(self.body.x, self.centre_y)?;
         for leg in [2, 3] {
@@ -985,12 +982,11 @@ impl<'a> Climber<'a> {
             }
             let f = self.feet[leg];
             let (lo, hi) = (f.x + 0.03, f.x + self.p.max_step_m);
-            let want = if self.p.step_up.far { hi } else { lo };
-            let mut found = self.plan_step(leg, lo, hi, want).is_some();
+            let mut found = self.plan_step(leg, lo, hi, lo).is_some();
             if !found {
                 for off in [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15] {
                     let dxs = [off, off, 0.0, 0.0];
-                    if self.plan_slid(leg, dxs, lo, hi, want).is_some() {
+                    if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
                         if self.verbose {
                             eprintln!("  slide front tracks {off:+.2} m for leg {leg}");
                         }
@@ -1000,7 +996,7 @@ impl<'a> Climber<'a> {
                     }
                 }
             }
-            if !found || !self.step_to(leg, lo, hi, want)? {
+            if !found || !self.step_to(leg, lo, hi, lo)? {
                 let why = self.why.borrow()[leg].clone();
                 return Err(Error::invalid(
                     "climb",
@@ -1017,7 +1013,7 @@ impl<'a> Climber<'a> {
         let side = if leg == 0 || leg == 2 { 1.0 } else { -1.0 };
         let y = if is_front(leg) {
             self.p.front_foot_y_m.unwrap_or(self.p.foot_y_m)
-        } else if self.r.phase == 3 && self.p.roll_phase2 {
+        } else if self.stepping_up() {
             self.p.step_up.foot_y_m
         } else {
             self.p.foot_y_m
@@ -1025,8 +1021,45 @@ impl<'a> Climber<'a> {
         self.centre_y + side * y
     }
 
+    /// The surface level a planted track's plan rests on (m): its tip's planned height less
+    /// the capsule radius, plus the press into the surface.
+    fn level_of(&self, leg: usize) -> f64 {
+        self.feet[leg].z - self.track_r + self.p.press_m
+    }
+
     fn on_top(&self, leg: usize) -> bool {
-        (self.feet[leg].z - self.track_r + self.p.press_m - self.top_z).abs() < 1e-6
+        (self.level_of(leg) - self.top_z).abs() < 1e-6
+    }
+
+    /// Phase 3 of the rolling gait: the rear legs step up with the `step_up` parameters.
+    fn stepping_up(&self) -> bool {
+        self.r.phase == 3 && self.p.roll_phase2
+    }
+
+    /// [`GaitParams::max_side_shift_m`], or its `step_up` value while stepping up.
+    fn max_side_shift(&self) -> f64 {
+        if self.stepping_up() {
+            self.p.step_up.max_side_shift_m
+        } else {
+            self.p.max_side_shift_m
+        }
+    }
+
+    /// [`GaitParams::min_supported_track_m`], or its `step_up` value while stepping up.
+    fn min_supported_track(&self) -> f64 {
+        if self.stepping_up() {
+            self.p.step_up.min_supported_track_m
+        } else {
+            self.p.min_supported_track_m
+        }
+    }
+
+    /// [`GaitParams::body_height_m`], or its `step_up` value (if set) while stepping up.
+    fn body_height(&self) -> f64 {
+        match self.p.step_up.body_height_m {
+            Some(h) if self.stepping_up() => h,
+            _ => self.p.body_height_m,
+        }
     }
 
     fn centre_x(&self) -> f64 {
@@ -1098,7 +1131,7 @@ impl<'a> Climber<'a> {
                 let can_climb = (0..=((self.p.max_step_m / 0.01) as i64)).any(|i| {
                     let x = f.x + i as f64 * 0.01;
                     self.surface(leg, x, f.y)
-                        .is_some_and(|h| h > f.z - self.track_r + self.p.press_m + 0.01)
+                        .is_some_and(|h| h > self.level_of(leg) + 0.01)
                 });
                 let step = if can_climb {
                     self.p.max_step_m

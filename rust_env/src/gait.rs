@@ -123,9 +123,6 @@ pub struct StepUpParams {
     /// [`GaitParams::body_height_m`] in Phase 3 (m); `None` keeps it.
     #[serde(default)]
     pub body_height_m: Option<f64>,
-    /// Step as far onto the tread as reaches (true) or to the nearest place (false).
-    #[serde(default)]
-    pub far: bool,
     /// Where the body centre stands before the rear legs step up: this far past the riser (m).
     pub body_ahead_m: f64,
     /// And the front tracks' tips this far ahead of the body centre (m).
@@ -140,7 +137,6 @@ impl Default for StepUpParams {
             min_supported_track_m: 0.15,
             foot_y_m: 0.2,
             body_height_m: None,
-            far: false,
             body_ahead_m: 0.25,
             front_reach_m: 0.4,
         }

@@ -280,7 +280,7 @@ impl LegKinematics {
         let psi = p.y.atan2(p.x);
         let (sp, cp) = tip_pitch.sin_cos();
 
-        let mut candidates: Vec<[f64; 4]> = Vec::with_capacity(4);
+        let mut candidates: Vec<[f64; 4]> = Vec::with_capacity(8);
         let mut wrist_dists = Vec::with_capacity(2);
         for l_sign in [1.0, -1.0] {
             let big_l = l_sign * l_abs;
