@@ -1,7 +1,8 @@
 //! Run the scripted climbing gait on single steps: `cargo run --release --example climb -- 1 2 3 4`
 //! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move, CRICKET_CONFIG_DIR to use
-//! another configs/ folder (for tuning the gait).
-use cricket_env::climb::{run_climb, stairs_climb_setup};
+//! another configs/ folder (for tuning the gait), CRICKET_CLIMB_SCALES="mass friction motor" to
+//! scale the robot as the environments' domain randomisation does.
+use cricket_env::climb::{run_climb, stairs_climb_setup_with};
 use cricket_env::terrain::StairsSpec;
 fn main() {
     let default_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs").to_string();
@@ -11,12 +12,24 @@ fn main() {
         .skip(1)
         .map(|a| a.parse().unwrap())
         .collect();
+    let scales: Vec<f64> = std::env::var("CRICKET_CLIMB_SCALES")
+        .map(|v| v.split_whitespace().map(|a| a.parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![1.0, 1.0, 1.0]);
     for &rise in &args {
         let stairs = StairsSpec {
             rise_ht: rise,
             ..Default::default()
         };
-        let (mut sim, g) = stairs_climb_setup(std::path::Path::new(&dir), stairs).unwrap();
+        let (mut sim, g) =
+            stairs_climb_setup_with(std::path::Path::new(&dir), stairs, |robot, sim| {
+                for m in robot.motor_models.values_mut() {
+                    m.k_t *= scales[2];
+                    m.k_emf *= scales[2];
+                }
+                sim.mass_scale *= scales[0];
+                sim.friction_scale *= scales[1];
+            })
+            .unwrap();
         let t = std::time::Instant::now();
         let rep = run_climb(&mut sim, &g, 20).unwrap();
         let s = sim.state();

@@ -80,6 +80,11 @@ const COM_SHARE: f64 = 0.7;
 const LEG_SHARE: f64 = 0.12;
 /// Longest forward move of a swinging tip in one joint-space move (m).
 const SWING_STEP_M: f64 = 0.05;
+/// A front leg's swing is called off when, at the top of its rise, the tip is this much lower
+/// than its target, or (stepping up) below the level it steps onto: the track has not left the
+/// ground or drags on the riser, and carrying on would push the robot back off the step. The joints' compliance
+/// alone leaves 3-6 cm (measured on the 1 h_t climb), a failed lift 10 cm or more.
+const LIFT_LAG_M: f64 = 0.08;
 /// Largest change of a joint angle in one move (rad): keeps the IK on the seed's branch.
 const MAX_JOINT_JUMP_RAD: f64 = 1.6;
 /// Largest change of a joint angle in one move of a leg in the air (rad).
@@ -148,6 +153,9 @@ pub struct Climber<'a> {
     centre_y: f64,
     /// Hypothetical slide of each leg's contacts along x (m) while a plan is tried.
     contact_shift: std::cell::Cell<[f64; 4]>,
+    /// Legs whose last lift was called off because the track did not leave the ground
+    /// (see [`LIFT_LAG_M`]): their next lift tries a sideways body shift first.
+    lift_failed: [bool; 4],
 }
 
 fn body_rotation(quat: &[f64; 4]) -> UnitQuaternion<f64> {
@@ -193,6 +201,7 @@ impl<'a> Climber<'a> {
             top_z,
             verbose: std::env::var_os("CRICKET_CLIMB_VERBOSE").is_some(),
             lift_leg: std::cell::Cell::new(None),
+            lift_failed: [false; 4],
             why: Default::default(),
             contact_shift: std::cell::Cell::new([0.0; 4]),
             centre_y: pos.y,
@@ -632,7 +641,13 @@ impl<'a> Climber<'a> {
         let side = self.max_side_shift();
         let dy_side = (gy - self.body.y).clamp(-side, side);
         let mut out = Vec::new();
-        for dy in [0.0, dy_side] {
+        // After a called-off lift, the sideways shift is tried first.
+        let order = if self.lift_failed[leg] {
+            [dy_side, 0.0]
+        } else {
+            [0.0, dy_side]
+        };
+        for dy in order {
             for &dx in &dxs {
                 let b = Vector3::new(x0 + dx, self.body.y + dy, self.body_z(x0 + dx));
                 if self.predicted_margin(leg, dx, dy, leg_dx) >= need
@@ -799,6 +814,7 @@ impl<'a> Climber<'a> {
         let path = self.swing_path(leg, x1, h);
         let last = path.len() - 1;
         let mut feet = self.feet;
+        let before = self.r.targets;
         for (i, p) in path.into_iter().enumerate() {
             feet[leg] = p;
             self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
@@ -812,6 +828,23 @@ impl<'a> Climber<'a> {
                 0.0
             };
             self.r.move_joints(&q, settle)?;
+            let low = |c: &Self| {
+                let z = c.tip_now(leg).z;
+                p.z - z > LIFT_LAG_M || (h > c.level_of(leg) + 0.01 && z < h + c.track_r)
+            };
+            if i == 1 && is_front(leg) && low(self) {
+                // Put the track back where it was and let the caller plan again.
+                if self.verbose {
+                    eprintln!(
+                        "      lift of {name} called off: tip {:.3} m below its target",
+                        p.z - self.tip_now(leg).z
+                    );
+                }
+                self.r.move_joints(&before, self.p.settle_s)?;
+                self.lift_failed[leg] = true;
+                self.level();
+                return Ok(false);
+            }
             if self.verbose {
                 let st = self.r.sim.state();
                 let ql: [f64; 4] = std::array::from_fn(|j| st.q[leg * 4 + j]);
@@ -824,8 +857,17 @@ impl<'a> Climber<'a> {
             }
         }
         self.feet = feet;
+        self.lift_failed[leg] = false;
         self.level();
         Ok(true)
+    }
+
+    /// Where `leg`'s track tip is now (world, m).
+    fn tip_now(&self, leg: usize) -> Vector3<f64> {
+        let st = self.r.sim.state();
+        let ql: [f64; 4] = std::array::from_fn(|j| st.q[leg * 4 + j]);
+        Vector3::from(st.body_pos)
+            + body_rotation(&st.body_quat) * self.r.legs.legs[leg].tip_body(&ql)
     }
 
     /// Slide planted tracks along the ground: leg i's tip moves `dxs[i]` forward, its belt
@@ -953,6 +995,7 @@ impl<'a> Climber<'a> {
             Ok(x - c.p.riser_gap_m - c.track_r - c.track_len)
         };
         // Centre the body between the tracks (a lift's side shift may have left it aside).
+        self.recentre();
         self.move_body(self.body.x, self.centre_y)?;
         let (s2, s3) = (stop(self, 2)?, stop(self, 3)?);
         let roll = (s2 - self.feet[2].x).min(s3 - self.feet[3].x);
@@ -975,6 +1018,7 @@ impl<'a> Climber<'a> {
         let front = (self.feet[0].x + self.feet[1].x) / 2.0;
         let df = self.body.x + db + reach - front;
         self.slide([df, df, 0.0, 0.0], db)?;
+        self.recentre();
         self.move_body(self.body.x, self.centre_y)?;
         for leg in [2, 3] {
             if self.on_top(leg) {
@@ -1005,6 +1049,13 @@ impl<'a> Climber<'a> {
             }
         }
         Ok(())
+    }
+
+    /// Take the climb's centre line from where the four tracks are now: a roll drifts
+    /// sideways (by 5-7 cm over a 0.4 m roll with 10 % less friction), and tracks landing at
+    /// offsets from the old line would leave the body off the middle of its support.
+    fn recentre(&mut self) {
+        self.centre_y = self.feet.iter().map(|f| f.y).sum::<f64>() / 4.0;
     }
 
     /// Nominal lateral position of a leg's tip (world y, m): the climb's centre line plus or

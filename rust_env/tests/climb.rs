@@ -4,7 +4,7 @@
 //! (see `rust_env/src/climb.rs`).
 mod common;
 use common::*;
-use cricket_env::climb::{run_climb, stairs_climb_setup, ClimbReport};
+use cricket_env::climb::{run_climb, stairs_climb_setup, stairs_climb_setup_with, ClimbReport};
 use cricket_env::gait::GaitParams;
 use cricket_env::terrain::StairsSpec;
 use cricket_env::Simulation;
@@ -46,8 +46,12 @@ fn assert_safe(rep: &ClimbReport) {
 /// Climb one step of `rise_ht` and check the whole climb: success, every track on the tread,
 /// a positive margin at every control step, no body contact, and the three phases in order.
 fn assert_climbs(rise_ht: f64) {
+    assert_climbs_in(rise_ht, step_sim(rise_ht));
+}
+
+/// [`assert_climbs`] on a given simulation of that step.
+fn assert_climbs_in(rise_ht: f64, mut sim: Simulation) {
     let g = gait();
-    let mut sim = step_sim(rise_ht);
     let rep = run_climb(&mut sim, &g, 20).unwrap();
     let rise = rise_ht * 0.1;
     assert!(
@@ -96,6 +100,31 @@ fn the_gait_climbs_a_1_ht_step_with_margin_and_no_body_contact() {
 #[test]
 fn the_gait_climbs_a_half_ht_step_with_the_same_code() {
     assert_climbs(0.5);
+}
+
+/// The environments' domain randomisation draws friction within ±20 % and masses and motor
+/// constants within ±10 % (`cricket_gym/envs/_base.py`); the gait climbs 1 h_t at the corners
+/// that failed before lifts that drag on the riser were called off and the centre line was
+/// re-taken after the roll (friction 0.8 and 1.2 with the other scales at 1, and light
+/// and slippery with weak motors).
+#[test]
+fn the_gait_climbs_1_ht_at_the_domain_randomisation_extremes() {
+    for (mass, friction, motor) in [(1.0, 0.8, 1.0), (1.0, 1.2, 1.0), (0.9, 0.8, 0.9)] {
+        let stairs = StairsSpec {
+            rise_ht: 1.0,
+            ..Default::default()
+        };
+        let (sim, _) = stairs_climb_setup_with(CONFIG_DIR.as_ref(), stairs, |robot, cfg| {
+            for m in robot.motor_models.values_mut() {
+                m.k_t *= motor;
+                m.k_emf *= motor;
+            }
+            cfg.mass_scale = mass;
+            cfg.friction_scale = friction;
+        })
+        .unwrap();
+        assert_climbs_in(1.0, sim);
+    }
 }
 
 #[test]
