@@ -80,6 +80,8 @@ const COM_SHARE: f64 = 0.7;
 const LEG_SHARE: f64 = 0.12;
 /// Longest forward move of a swinging tip in one joint-space move (m).
 const SWING_STEP_M: f64 = 0.05;
+/// Plans a rear leg's step-up tries before Phase 3 gives up.
+const STEP_UP_ATTEMPTS: usize = 3;
 /// A front leg's swing is called off when, at the top of its rise, the tip is this much lower
 /// than its target, or (stepping up) below the level it steps onto: the track has not left the
 /// ground or drags on the riser, and carrying on would push the robot back off the step. The joints' compliance
@@ -496,13 +498,42 @@ impl<'a> Climber<'a> {
         let support = self.feet.iter().map(|f| f.z).sum::<f64>() / 4.0 - self.track_r
             + self.p.press_m
             + self.body_height();
+        support.max(self.body_floor(x))
+    }
+
+    /// How far below [`Climber::body_z`] the body may stand when the legs cannot reach from
+    /// there (m): in the step-up, where three tracks up lift the nominal height out of the
+    /// lower rear leg's reach.
+    fn body_drops(&self) -> &'static [f64] {
+        if self.stepping_up() {
+            &[0.0, 0.02, 0.04]
+        } else {
+            &[0.0]
+        }
+    }
+
+    /// [`Climber::body_z`] at x, or lower by one of [`Climber::body_drops`] (not below
+    /// [`Climber::body_floor`]) if only from there do all four legs reach `feet`.
+    fn body_z_reaching(&self, feet: &[Vector3<f64>; 4], x: f64, y: f64) -> f64 {
+        let z0 = self.body_z(x);
+        self.body_drops()
+            .iter()
+            .map(|d| z0 - d)
+            .filter(|&z| z == z0 || z >= self.body_floor(x))
+            .find(|&z| self.all_targets(feet, &Vector3::new(x, y, z)).is_ok())
+            .unwrap_or(z0)
+    }
+
+    /// The lowest body-centre height at x that keeps `body_clearance_m` over the terrain
+    /// under the body (with 5 cm to spare along x).
+    fn body_floor(&self, x: f64) -> f64 {
         let m = 0.05;
         let under = self.r.sim.terrain().max_height_between(
             x - BODY_HALF[0] - m,
             x + BODY_HALF[0] + m,
             self.body.y,
         );
-        support.max(under + BODY_HALF[2] + self.p.body_clearance_m)
+        under + BODY_HALF[2] + self.p.body_clearance_m
     }
 
     /// Move the body toward `target` (x, y); z follows [`Climber::body_z`]. If the legs
@@ -647,17 +678,32 @@ impl<'a> Climber<'a> {
         } else {
             [0.0, dy_side]
         };
-        for dy in order {
-            for &dx in &dxs {
-                let b = Vector3::new(x0 + dx, self.body.y + dy, self.body_z(x0 + dx));
-                if self.predicted_margin(leg, dx, dy, leg_dx) >= need
-                    && self.all_targets(&self.feet, &b).is_ok()
-                {
-                    out.push(b);
+        // A rear leg stepping up whose track is still below may be out of reach from the
+        // body height the other three (already up) set: the body then stands lower, down to
+        // its clearance over the terrain.
+        let drops = if is_front(leg) {
+            &[0.0][..]
+        } else {
+            self.body_drops()
+        };
+        'search: for &drop in drops {
+            for dy in order {
+                for &dx in &dxs {
+                    let x = x0 + dx;
+                    let z = self.body_z(x) - drop;
+                    if drop > 0.0 && z < self.body_floor(x) {
+                        continue;
+                    }
+                    let b = Vector3::new(x, self.body.y + dy, z);
+                    if self.predicted_margin(leg, dx, dy, leg_dx) >= need
+                        && self.all_targets(&self.feet, &b).is_ok()
+                    {
+                        out.push(b);
+                    }
                 }
-            }
-            if !out.is_empty() {
-                break;
+                if !out.is_empty() {
+                    break 'search;
+                }
             }
         }
         out
@@ -899,7 +945,7 @@ impl<'a> Climber<'a> {
                 qs.push(self.r.targets);
                 continue;
             }
-            body.z = self.body_z(body.x);
+            body.z = self.body_z_reaching(&feet, body.x, body.y);
             let mut q = [0.0; N_JOINTS];
             for leg in 0..4 {
                 let seed: [f64; 4] = std::array::from_fn(|j| qs[k - 1][leg * 4 + j]);
@@ -1024,23 +1070,35 @@ impl<'a> Climber<'a> {
             if self.on_top(leg) {
                 continue;
             }
-            let f = self.feet[leg];
-            let (lo, hi) = (f.x + 0.03, f.x + self.p.max_step_m);
-            let mut found = self.plan_step(leg, lo, hi, lo).is_some();
-            if !found {
-                for off in [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15] {
-                    let dxs = [off, off, 0.0, 0.0];
-                    if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
-                        if self.verbose {
-                            eprintln!("  slide front tracks {off:+.2} m for leg {leg}");
+            // A step can still be given up after the body shift (the tracks crept and the
+            // swing no longer reaches): plan again from where the robot now stands.
+            let mut stepped = false;
+            for _ in 0..STEP_UP_ATTEMPTS {
+                let f = self.feet[leg];
+                let (lo, hi) = (f.x + 0.03, f.x + self.p.max_step_m);
+                let mut found = self.plan_step(leg, lo, hi, lo).is_some();
+                if !found {
+                    for off in [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15] {
+                        let dxs = [off, off, 0.0, 0.0];
+                        if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
+                            if self.verbose {
+                                eprintln!("  slide front tracks {off:+.2} m for leg {leg}");
+                            }
+                            self.slide(dxs, 0.0)?;
+                            found = true;
+                            break;
                         }
-                        self.slide(dxs, 0.0)?;
-                        found = true;
-                        break;
                     }
                 }
+                if !found {
+                    break;
+                }
+                if self.step_to(leg, lo, hi, lo)? {
+                    stepped = true;
+                    break;
+                }
             }
-            if !found || !self.step_to(leg, lo, hi, lo)? {
+            if !stepped {
                 let why = self.why.borrow()[leg].clone();
                 return Err(Error::invalid(
                     "climb",

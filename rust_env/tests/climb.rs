@@ -1,6 +1,6 @@
 //! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
 //! a 1 h_t step (and of a lower one) with a positive margin at every control step and no body
-//! contact; the refusal of lifts without margin. Rises above about 1.1 h_t do not yet succeed
+//! contact; the refusal of lifts without margin. Rises above about 1.3 h_t do not yet succeed
 //! (see `rust_env/src/climb.rs`).
 mod common;
 use common::*;
@@ -100,6 +100,13 @@ fn the_gait_climbs_a_1_ht_step_with_margin_and_no_body_contact() {
 #[test]
 fn the_gait_climbs_a_half_ht_step_with_the_same_code() {
     assert_climbs(0.5);
+}
+
+/// Above h_t, up to 1.3 h_t, the rear legs' step-up needs the body lower than the three raised
+/// tracks set it (`Climber::body_drops`).
+#[test]
+fn the_gait_climbs_a_1_3_ht_step() {
+    assert_climbs(1.3);
 }
 
 /// The environments' domain randomisation draws friction within ±20 % and masses and motor
