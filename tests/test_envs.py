@@ -326,3 +326,31 @@ def test_the_scripted_gait_climbs_1_ht_inside_the_environments(env_id: str) -> N
     assert info["success"], info
     assert min(margins) > 0.0
     assert 500.0 < info["energy_per_m"] < 5000.0
+
+
+def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
+    # 3 h_t is beyond the scripted gait (issue 3): when it gives up, the residual episode
+    # terminates on the next step with the fall penalty, long before the time limit; with
+    # terminate_on_gait_failure off it runs on, holding the last targets.
+    env = gym.make(STAIRS, rise=3.0)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    steps = 0
+    for steps in range(1, env.spec.max_episode_steps + 1):
+        _obs, reward, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    env.close()
+    assert terminated and not truncated, info
+    assert not info["success"]
+    assert info["termination"] == "gait_failure"
+    assert "gait_failure" in info and "climb" in info["gait_failure"]
+    assert info["reward_fall"] == -10.0 and reward < -9.0
+    assert steps < env.spec.max_episode_steps // 2
+
+    env = gym.make(STAIRS, rise=3.0, config={"terminate_on_gait_failure": False})
+    env.reset(seed=0)
+    for _ in range(steps + 50):
+        _obs, _reward, terminated, truncated, info = env.step(action)
+        assert not terminated, info
+    env.close()

@@ -554,9 +554,27 @@ fn stairs_episode(ctx: &mut Ctx, setup: Setup) -> Result<()> {
         } else {
             TAU * (k as f64 / period).fract()
         };
+        let gait_failed = gait_failure.is_some() && cfg.terminate_on_gait_failure;
+        if gait_failed {
+            tr.fail("gait_failure");
+        }
         let mut out = stairs_step(&cfg, &mut tr, &mut sim, &q, &v, phase, 0)?;
         if let Some(g) = &gait_failure {
             out.info.text.push(("gait_failure", Some(g.clone())));
+        }
+        if gait_failed && !out.terminated {
+            // The gait gave up: nothing is left to add a residual to.
+            let fall = -cfg.reward.fall_penalty;
+            out.reward += fall;
+            out.terminated = true;
+            if let Some(v) = out
+                .info
+                .values
+                .iter_mut()
+                .find(|(k, _)| *k == "reward_fall")
+            {
+                v.1 = fall;
+            }
         }
         let ended = out.terminated;
         ctx.reply(out);
