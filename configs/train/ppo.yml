@@ -13,7 +13,7 @@
 
 cricket_gym/CricketStairs-v0:
   n_envs: 2
-  n_timesteps: 150000
+  n_timesteps: 300000
   policy: MlpPolicy
   normalize: true
   n_steps: 512
@@ -54,12 +54,14 @@ cricket_gym/CricketModeSwitch-v0:
 
 cricket_gym:
   cricket_gym/CricketStairs-v0:
-    env_kwargs: {rise: [0.6, 1.0]}  # the scripted gait climbs up to about 1.1 h_t (issue 3)
+    # the scripted gait climbs up to about 1.1 h_t (issue 3); the benchmark randomises the
+    # robot (cricket-gym bench), so training does too
+    env_kwargs: {rise: [0.6, 1.0], domain_randomization: true}
     eval_freq: 25000
     n_eval_episodes: 3
     save_freq: 25000
   cricket_gym/CricketGaitTune-v0:
-    env_kwargs: {rise: [0.6, 1.0]}
+    env_kwargs: {rise: [0.6, 1.0], domain_randomization: true}
     eval_freq: 1000
     n_eval_episodes: 3
     save_freq: 1000
