@@ -45,10 +45,19 @@
 //! with every leg's reason. After every move a leveller corrects part of the body's height,
 //! roll and pitch error (the joints are PD-compliant and sag under load).
 //!
-//! STATUS: the whole climb of one step works from 0.5 to 1 h_t (1 h_t: 77 s, a margin of
-//! at least 0.013 m at every control step, no body contact). Above about 1.1 h_t the front legs' step
-//! up in Phase 1 fails (a lifted front track stays on the ground and the body is pushed back),
-//! so 2, 3 and 4 h_t are not climbed yet.
+//! Lifts that fail are recovered, not carried through: a front lift whose track has not left
+//! the ground at the top of its rise (`LIFT_LAG_M`; the body slipped onto it, or it drags on
+//! the riser) is called off, the track put back, and the next lift of that leg tries the
+//! sideways body shift first. In Phase 3 the centre line is re-taken from the tracks after
+//! the roll (which drifts sideways), a rear leg whose track is still below may plan the body
+//! up to 4 cm lower than the three raised tracks set it, and a step-up given up after the
+//! body shift is planned again.
+//!
+//! STATUS: the whole climb of one step works from 0.5 to 1.3 h_t (1 h_t: 68.5 s, a margin
+//! of at least 0.014 m at every control step, no body contact), also with friction scaled by
+//! 0.8-1.2 and masses and motor constants by 0.9-1.1 (the environments' domain
+//! randomisation). From about 1.4 h_t up a lifted front track stays on the ground (the body
+//! tilts onto it) in Phase 1 even after a call-off, so 2, 3 and 4 h_t are not climbed yet.
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 

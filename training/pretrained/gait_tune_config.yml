@@ -1,7 +1,7 @@
 env_id: cricket_gym/CricketGaitTune-v0
 seed: 0
 command: .venv/bin/cricket-gym train --env cricket_gym/CricketGaitTune-v0 --seed 0
-  --run-dir runs/pre-gt --no-progress
+  --run-dir runs/s5c-gt --no-progress
 hyperparameters:
   cricket_gym/CricketGaitTune-v0:
     n_envs: 2
@@ -25,6 +25,7 @@ hyperparameters:
         rise:
         - 0.6
         - 1.0
+        domain_randomization: true
       eval_freq: 1000
       n_eval_episodes: 3
       save_freq: 1000

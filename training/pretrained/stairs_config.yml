@@ -1,11 +1,11 @@
 env_id: cricket_gym/CricketStairs-v0
 seed: 0
 command: .venv/bin/cricket-gym train --env cricket_gym/CricketStairs-v0 --seed 0 --run-dir
-  runs/pre-st --no-progress
+  runs/s5c-st --no-progress
 hyperparameters:
   cricket_gym/CricketStairs-v0:
     n_envs: 2
-    n_timesteps: 150000
+    n_timesteps: 300000
     policy: MlpPolicy
     policy_kwargs:
       net_arch:
@@ -29,6 +29,7 @@ hyperparameters:
         rise:
         - 0.6
         - 1.0
+        domain_randomization: true
       eval_freq: 25000
       n_eval_episodes: 3
       save_freq: 25000
