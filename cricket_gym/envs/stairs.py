@@ -48,15 +48,17 @@ class CricketStairsEnv(CricketEnv):
 
     ## Episode End
     Terminated on success (all four tracks on the top tread), tipping (tilt above
-    ``max_tilt_rad``), body-terrain contact, or a physics blow-up (``info["termination"]``
-    says which). Truncated at 5000 steps (100 s) by the registration's time limit.
+    ``max_tilt_rad``), body-terrain contact, a physics blow-up, or (residual mode, with
+    ``terminate_on_gait_failure``, the default) the scripted gait giving up, on the step
+    after (``info["termination"]`` says which: ``"gait_failure"`` for the last, with the
+    fall penalty). Truncated at 5000 steps (100 s) by the registration's time limit.
 
     ## Info
     ``energy_j``, ``energy_mech_j``, ``energy_heat_j`` (since reset), ``step_energy_j``,
     ``distance_m`` (path length s), ``energy_per_m`` (eq. 8), ``progress_m``,
     ``stability_margin_m``, ``min_stability_margin_m``, ``phase`` (gait phase 1-3), ``success``,
-    ``termination``, ``rise_ht``, ``time_s``, each reward term, ``gait_failure`` once the
-    scripted gait has stopped, and ``actuator_log`` (per physics step τ and θ̇) with
+    ``termination``, ``rise_ht``, ``time_s``, each reward term, ``gait_failure`` (the gait's
+    reason) once the scripted gait has given up, and ``actuator_log`` (per physics step τ and θ̇) with
     ``config={"log_actuators": True}``.
 
     ## Arguments
