@@ -92,9 +92,10 @@ const SWING_STEP_M: f64 = 0.05;
 /// Plans a rear leg's step-up tries before Phase 3 gives up.
 const STEP_UP_ATTEMPTS: usize = 3;
 /// A front leg's swing is called off when, at the top of its rise, the tip is this much lower
-/// than its target, or (stepping up) below the level it steps onto: the track has not left the
-/// ground or drags on the riser, and carrying on would push the robot back off the step. The joints' compliance
-/// alone leaves 3-6 cm (measured on the 1 h_t climb), a failed lift 10 cm or more.
+/// than its target, or (stepping up) below the level it steps onto: the track has not left
+/// the ground or drags on the riser, and carrying on would push the robot back off the step.
+/// The joints' compliance alone leaves 3-6 cm (measured on the 1 h_t climb), a failed lift
+/// 10 cm or more.
 const LIFT_LAG_M: f64 = 0.08;
 /// Largest change of a joint angle in one move (rad): keeps the IK on the seed's branch.
 const MAX_JOINT_JUMP_RAD: f64 = 1.6;
@@ -902,9 +903,7 @@ impl<'a> Climber<'a> {
             }
             if self.verbose {
                 let st = self.r.sim.state();
-                let ql: [f64; 4] = std::array::from_fn(|j| st.q[leg * 4 + j]);
-                let t = Vector3::from(st.body_pos)
-                    + body_rotation(&st.body_quat) * self.r.legs.legs[leg].tip_body(&ql);
+                let t = self.tip_now(leg);
                 eprintln!(
                     "      swing {i}/{last} target ({:.3},{:.3}) tip ({:.3},{:.3},{:.3}) margin {:.3} body ({:.3},{:.3},{:.3}) link contact {}",
                     p.x, p.z, t.x, t.y, t.z, st.stability_margin_m, st.body_pos[0], st.body_pos[1], st.body_pos[2], st.link_contact
