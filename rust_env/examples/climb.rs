@@ -2,7 +2,7 @@
 //! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move, CRICKET_CONFIG_DIR to use
 //! another configs/ folder (for tuning the gait), CRICKET_CLIMB_SCALES="mass friction motor" to
 //! scale the robot as the environments' domain randomisation does.
-use cricket_env::climb::{run_climb, stairs_climb_setup_with};
+use cricket_env::climb::{run_climb, scale_robot, stairs_climb_setup_with};
 use cricket_env::terrain::StairsSpec;
 fn main() {
     let default_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs").to_string();
@@ -22,12 +22,7 @@ fn main() {
         };
         let (mut sim, g) =
             stairs_climb_setup_with(std::path::Path::new(&dir), stairs, |robot, sim| {
-                for m in robot.motor_models.values_mut() {
-                    m.k_t *= scales[2];
-                    m.k_emf *= scales[2];
-                }
-                sim.mass_scale *= scales[0];
-                sim.friction_scale *= scales[1];
+                scale_robot(robot, sim, scales[0], scales[1], scales[2])
             })
             .unwrap();
         let t = std::time::Instant::now();

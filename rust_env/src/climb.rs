@@ -522,16 +522,21 @@ impl<'a> Climber<'a> {
         }
     }
 
-    /// [`Climber::body_z`] at x, or lower by one of [`Climber::body_drops`] (not below
-    /// [`Climber::body_floor`]) if only from there do all four legs reach `feet`.
+    /// [`Climber::body_z`] at x lowered by `drop`, or `None` if that is below
+    /// [`Climber::body_floor`] (the nominal height, `drop` 0, always stands).
+    fn dropped_z(&self, x: f64, drop: f64) -> Option<f64> {
+        let z = self.body_z(x) - drop;
+        (drop == 0.0 || z >= self.body_floor(x)).then_some(z)
+    }
+
+    /// [`Climber::body_z`] at x, or lower by one of [`Climber::body_drops`] (see
+    /// [`Climber::dropped_z`]) if only from there do all four legs reach `feet`.
     fn body_z_reaching(&self, feet: &[Vector3<f64>; 4], x: f64, y: f64) -> f64 {
-        let z0 = self.body_z(x);
         self.body_drops()
             .iter()
-            .map(|d| z0 - d)
-            .filter(|&z| z == z0 || z >= self.body_floor(x))
+            .filter_map(|&d| self.dropped_z(x, d))
             .find(|&z| self.all_targets(feet, &Vector3::new(x, y, z)).is_ok())
-            .unwrap_or(z0)
+            .unwrap_or_else(|| self.body_z(x))
     }
 
     /// The lowest body-centre height at x that keeps `body_clearance_m` over the terrain
@@ -700,10 +705,9 @@ impl<'a> Climber<'a> {
             for dy in order {
                 for &dx in &dxs {
                     let x = x0 + dx;
-                    let z = self.body_z(x) - drop;
-                    if drop > 0.0 && z < self.body_floor(x) {
+                    let Some(z) = self.dropped_z(x, drop) else {
                         continue;
-                    }
+                    };
                     let b = Vector3::new(x, self.body.y + dy, z);
                     if self.predicted_margin(leg, dx, dy, leg_dx) >= need
                         && self.all_targets(&self.feet, &b).is_ok()
@@ -1352,6 +1356,24 @@ pub fn stairs_climb_setup_with(
     cfg.terrain = TerrainKind::Stairs(stairs);
     tweak(&mut robot, &mut cfg);
     Ok((Simulation::new(robot, cfg)?, gait))
+}
+
+/// Scale the robot as the environments' domain randomisation does: masses by `mass`, terrain
+/// and belt friction by `friction`, every motor's K_t and K_emf together by `motor` (for
+/// [`stairs_climb_setup_with`]).
+pub fn scale_robot(
+    robot: &mut RobotConfig,
+    sim: &mut SimConfig,
+    mass: f64,
+    friction: f64,
+    motor: f64,
+) {
+    for m in robot.motor_models.values_mut() {
+        m.k_t *= motor;
+        m.k_emf *= motor;
+    }
+    sim.mass_scale *= mass;
+    sim.friction_scale *= friction;
 }
 
 /// Settle `sim` (already reset, robot in the walking posture) and climb; errors of the gait

@@ -4,7 +4,9 @@
 //! (see `rust_env/src/climb.rs`).
 mod common;
 use common::*;
-use cricket_env::climb::{run_climb, stairs_climb_setup, stairs_climb_setup_with, ClimbReport};
+use cricket_env::climb::{
+    run_climb, scale_robot, stairs_climb_setup, stairs_climb_setup_with, ClimbReport,
+};
 use cricket_env::gait::GaitParams;
 use cricket_env::terrain::StairsSpec;
 use cricket_env::Simulation;
@@ -122,12 +124,7 @@ fn the_gait_climbs_1_ht_at_the_domain_randomisation_extremes() {
             ..Default::default()
         };
         let (sim, _) = stairs_climb_setup_with(CONFIG_DIR.as_ref(), stairs, |robot, cfg| {
-            for m in robot.motor_models.values_mut() {
-                m.k_t *= motor;
-                m.k_emf *= motor;
-            }
-            cfg.mass_scale = mass;
-            cfg.friction_scale = friction;
+            scale_robot(robot, cfg, mass, friction, motor)
         })
         .unwrap();
         assert_climbs_in(1.0, sim);

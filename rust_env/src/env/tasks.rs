@@ -142,12 +142,7 @@ fn build(task: Task, cfg: &EnvConfig, dir: &std::path::Path, seed: u64) -> Resul
     let motor = r.motor_scale.draw(rng.random());
     let course_seed: u64 = rng.random::<u64>() >> 1;
     let tweak = |robot: &mut RobotConfig, sim: &mut SimConfig| {
-        for m in robot.motor_models.values_mut() {
-            m.k_t *= motor;
-            m.k_emf *= motor;
-        }
-        sim.mass_scale *= mass;
-        sim.friction_scale *= friction;
+        crate::climb::scale_robot(robot, sim, mass, friction, motor)
     };
     let (mut sim, gait) = match task {
         Task::Stairs | Task::GaitTune => {
@@ -244,6 +239,8 @@ struct Tracker {
     end_on_body_contact: bool,
     min_margin: f64,
     end: Option<End>,
+    /// A failure the next [`Tracker::check`] reports whatever the state (the gait gave up).
+    fail_next: Option<String>,
     log: bool,
 }
 
@@ -263,6 +260,7 @@ impl Tracker {
             end_on_body_contact: cfg.terminate_on_body_contact,
             min_margin: f64::INFINITY,
             end: None,
+            fail_next: None,
             log: cfg.log_actuators,
         }
     }
@@ -279,7 +277,9 @@ impl Tracker {
     /// After a step: did the episode end, and how?
     fn check(&mut self, s: &State) -> Option<End> {
         self.min_margin = self.min_margin.min(s.stability_margin_m);
-        let end = if let Some(t) = &s.termination {
+        let end = if let Some(w) = self.fail_next.take() {
+            Some(End::Failure(w))
+        } else if let Some(t) = &s.termination {
             Some(End::Failure(t.kind().to_string()))
         } else if (-s.gravity_body[2]).clamp(-1.0, 1.0).acos() > self.max_tilt {
             Some(End::Failure("tipped".into()))
@@ -554,27 +554,13 @@ fn stairs_episode(ctx: &mut Ctx, setup: Setup) -> Result<()> {
         } else {
             TAU * (k as f64 / period).fract()
         };
-        let gait_failed = gait_failure.is_some() && cfg.terminate_on_gait_failure;
-        if gait_failed {
-            tr.fail("gait_failure");
+        if gait_failure.is_some() && cfg.terminate_on_gait_failure {
+            // The gait gave up: nothing is left to add a residual to.
+            tr.fail_next = Some("gait_failure".into());
         }
         let mut out = stairs_step(&cfg, &mut tr, &mut sim, &q, &v, phase, 0)?;
         if let Some(g) = &gait_failure {
             out.info.text.push(("gait_failure", Some(g.clone())));
-        }
-        if gait_failed && !out.terminated {
-            // The gait gave up: nothing is left to add a residual to.
-            let fall = -cfg.reward.fall_penalty;
-            out.reward += fall;
-            out.terminated = true;
-            if let Some(v) = out
-                .info
-                .values
-                .iter_mut()
-                .find(|(k, _)| *k == "reward_fall")
-            {
-                v.1 = fall;
-            }
         }
         let ended = out.terminated;
         ctx.reply(out);
