@@ -22,7 +22,7 @@ pub use tasks::{obs_names, ActionSpace, GAIT_TUNE_PARAMS};
 use crate::error::{Error, Result};
 use crate::sim::Simulation;
 use crate::terrain::TerrainBox;
-use worker::{Cmd, Reply, Worker};
+use worker::{Cmd, Pool, Reply};
 
 /// Every observation entry is clipped to ±this (the observation spaces' bounds).
 pub const OBS_BOUND: f32 = 100.0;
@@ -134,7 +134,7 @@ pub enum Reset {
 pub struct BatchEnv {
     task: Task,
     cfg: EnvConfig,
-    workers: Vec<Worker>,
+    pool: Pool,
     obs_dim: usize,
     action: ActionSpace,
     step_s: f64,
@@ -174,16 +174,11 @@ impl BatchEnv {
         // Build one simulation up front so that a bad robot or sim config is reported here,
         // and to size the observation.
         let probe = tasks::probe(task, &cfg, config_dir)?;
-        let workers = (0..n)
-            .map(|_| {
-                let spin = worker::spin_for(n);
-                Worker::spawn(task, cfg.clone(), PathBuf::from(config_dir), spin)
-            })
-            .collect::<Result<Vec<_>>>()?;
+        let pool = Pool::new(task, &cfg, PathBuf::from(config_dir), n)?;
         Ok(BatchEnv {
             task,
             cfg,
-            workers,
+            pool,
             obs_dim: probe.obs_dim,
             action: probe.action,
             step_s: probe.step_s,
@@ -209,12 +204,12 @@ impl BatchEnv {
 
     /// Number of environments.
     pub fn len(&self) -> usize {
-        self.workers.len()
+        self.pool.len()
     }
 
     /// Whether the batch is empty (never: at least one environment).
     pub fn is_empty(&self) -> bool {
-        self.workers.is_empty()
+        self.pool.len() == 0
     }
 
     /// Length of an observation.
@@ -243,6 +238,7 @@ impl BatchEnv {
                 format!("expected {} entries, got {}", self.len(), seeds.len()),
             ));
         }
+        let mut cmds = Vec::new();
         for (i, s) in seeds.iter().enumerate() {
             let seed = match *s {
                 Reset::Keep => continue,
@@ -253,23 +249,22 @@ impl BatchEnv {
                 }
                 Reset::Next => self.next_seed(i),
             };
-            self.workers[i].send(Cmd::Reset(seed))?;
+            cmds.push((i, Cmd::Reset(seed)));
         }
+        let which: Vec<usize> = cmds.iter().map(|(i, _)| *i).collect();
         let mut out = Vec::new();
         let mut first_err = None;
-        for (i, s) in seeds.iter().enumerate() {
-            if *s != Reset::Keep {
-                match self.workers[i].recv()? {
-                    Reply::Out(o) => {
-                        self.elapsed[i] = 0;
-                        self.needs_reset[i] = false;
-                        out.push((i, *o));
-                    }
-                    Reply::Err(e) => {
-                        first_err.get_or_insert(e);
-                    }
-                    Reply::Render(_) => return Err(protocol()),
+        for (i, r) in which.into_iter().zip(self.pool.call(cmds)?) {
+            match r {
+                Reply::Out(o) => {
+                    self.elapsed[i] = 0;
+                    self.needs_reset[i] = false;
+                    out.push((i, *o));
                 }
+                Reply::Err(e) => {
+                    first_err.get_or_insert(e);
+                }
+                Reply::Render(_) => return Err(protocol()),
             }
         }
         match first_err {
@@ -327,20 +322,22 @@ impl BatchEnv {
                 format!("environment {i} needs reset() before step()"),
             ));
         }
-        for (i, w) in self.workers.iter().enumerate() {
-            let a: Vec<f64> = actions[i * dim..(i + 1) * dim]
-                .iter()
-                .map(|&v| match self.action {
-                    ActionSpace::Box(_) => v.clamp(-1.0, 1.0),
-                    ActionSpace::Discrete(_) => v,
-                })
-                .collect();
-            w.send(Cmd::Step(a))?;
-        }
+        let cmds = (0..self.len())
+            .map(|i| {
+                let a: Vec<f64> = actions[i * dim..(i + 1) * dim]
+                    .iter()
+                    .map(|&v| match self.action {
+                        ActionSpace::Box(_) => v.clamp(-1.0, 1.0),
+                        ActionSpace::Discrete(_) => v,
+                    })
+                    .collect();
+                (i, Cmd::Step(a))
+            })
+            .collect();
         let mut outs = Vec::with_capacity(self.len());
         let mut first_err = None;
-        for (i, w) in self.workers.iter().enumerate() {
-            match w.recv()? {
+        for (i, r) in self.pool.call(cmds)?.into_iter().enumerate() {
+            match r {
                 Reply::Out(o) => outs.push(*o),
                 Reply::Err(e) => {
                     first_err.get_or_insert(e);
@@ -369,12 +366,12 @@ impl BatchEnv {
             }
         }
         if !to_reset.is_empty() {
-            for &i in &to_reset {
-                let seed = self.next_seed(i);
-                self.workers[i].send(Cmd::Reset(seed))?;
-            }
-            for &i in &to_reset {
-                match self.workers[i].recv()? {
+            let cmds = to_reset
+                .iter()
+                .map(|&i| (i, Cmd::Reset(self.next_seed(i))))
+                .collect();
+            for (&i, r) in to_reset.iter().zip(self.pool.call(cmds)?) {
+                match r {
                     Reply::Out(o) => {
                         let last = std::mem::replace(&mut outs[i].obs, o.obs);
                         outs[i].final_obs = Some(last);
@@ -391,33 +388,35 @@ impl BatchEnv {
         Ok(outs)
     }
 
-    /// Test hook: make environment `i`'s worker panic; the panic comes back as an error
-    /// and the environment needs a reset.
+    /// Test hook: make environment `i` panic inside its episode; the panic comes back as
+    /// an error and the environment needs a reset.
     pub fn panic_for_test(&mut self, i: usize) -> Result<()> {
-        let w = self
-            .workers
-            .get(i)
-            .ok_or_else(|| Error::invalid("index", format!("must be < {}, got {i}", self.len())))?;
-        w.send(Cmd::Panic)?;
+        let r = self.call_one(i, Cmd::Panic)?;
         self.needs_reset[i] = true;
-        match w.recv()? {
+        match r {
             Reply::Err(e) => Err(e),
             _ => Err(protocol()),
         }
     }
 
     /// What to draw for environment `i`.
-    pub fn render_data(&self, i: usize) -> Result<RenderData> {
-        let w = self
-            .workers
-            .get(i)
-            .ok_or_else(|| Error::invalid("index", format!("must be < {}, got {i}", self.len())))?;
-        w.send(Cmd::Render)?;
-        match w.recv()? {
+    pub fn render_data(&mut self, i: usize) -> Result<RenderData> {
+        match self.call_one(i, Cmd::Render)? {
             Reply::Render(d) => Ok(*d),
             Reply::Err(e) => Err(e),
             Reply::Out(_) => Err(protocol()),
         }
+    }
+
+    fn call_one(&mut self, i: usize, cmd: Cmd) -> Result<Reply> {
+        if i >= self.len() {
+            return Err(Error::invalid(
+                "index",
+                format!("must be < {}, got {i}", self.len()),
+            ));
+        }
+        let mut r = self.pool.call(vec![(i, cmd)])?;
+        r.pop().ok_or_else(protocol)
     }
 }
 

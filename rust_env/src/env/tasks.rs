@@ -192,7 +192,7 @@ fn load_table(cfg: &EnvConfig, dir: &std::path::Path) -> Result<WalkingEnergyTab
 }
 
 /// Run one episode on the worker; returns when a reset or close interrupts it.
-pub(crate) fn episode(ctx: &mut Ctx, seed: u64) -> Result<()> {
+pub(crate) fn episode(ctx: &mut Ctx<'_>, seed: u64) -> Result<()> {
     let setup = build(ctx.task, &ctx.cfg, &ctx.config_dir, seed)?;
     match ctx.task {
         Task::Stairs => stairs_episode(ctx, setup),
@@ -454,8 +454,8 @@ fn stairs_step(
 }
 
 /// Residual mode: the gait's targets plus the agent's offsets, one control step each.
-struct ResidualHook<'c> {
-    ctx: &'c mut Ctx,
+struct ResidualHook<'c, 'y> {
+    ctx: &'c mut Ctx<'y>,
     tr: &'c mut Tracker,
 }
 
@@ -470,7 +470,7 @@ fn residual_targets(
     (qt, vt)
 }
 
-impl StepHook for ResidualHook<'_> {
+impl StepHook for ResidualHook<'_, '_> {
     fn step(
         &mut self,
         sim: &mut Simulation,
@@ -498,7 +498,7 @@ impl StepHook for ResidualHook<'_> {
     }
 }
 
-fn stairs_episode(ctx: &mut Ctx, setup: Setup) -> Result<()> {
+fn stairs_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     let Setup {
         mut sim,
         gait,
@@ -608,8 +608,8 @@ fn tune_obs(tr: &Tracker, s: &State, leg: usize, p: &GaitParams, riser_x: f64) -
 }
 
 /// Gait tuning: the agent sets the parameters of every movement loop.
-struct TuneHook<'c> {
-    ctx: &'c mut Ctx,
+struct TuneHook<'c, 'y> {
+    ctx: &'c mut Ctx<'y>,
     tr: &'c mut Tracker,
     base: GaitParams,
     riser_x: f64,
@@ -620,7 +620,7 @@ struct TuneHook<'c> {
     loop_t0: f64,
 }
 
-impl TuneHook<'_> {
+impl TuneHook<'_, '_> {
     /// The finished loop's energy (J), forward progress (m) and reward.
     fn loop_result(&self, s: &State) -> (f64, f64, f64) {
         let e = s.energy.total_j - self.loop_e0;
@@ -662,7 +662,7 @@ impl TuneHook<'_> {
     }
 }
 
-impl StepHook for TuneHook<'_> {
+impl StepHook for TuneHook<'_, '_> {
     fn step(
         &mut self,
         sim: &mut Simulation,
@@ -707,7 +707,7 @@ impl StepHook for TuneHook<'_> {
     }
 }
 
-fn gait_tune_episode(ctx: &mut Ctx, setup: Setup) -> Result<()> {
+fn gait_tune_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     let Setup {
         mut sim,
         gait,
@@ -800,8 +800,8 @@ enum Mode {
 /// The mode-switch episode between decisions: every control step, in either mode, goes
 /// through [`Switcher::control_step`], which ends a decision period, answers the agent and
 /// reads its next choice.
-struct Switcher<'c> {
-    ctx: &'c mut Ctx,
+struct Switcher<'c, 'y> {
+    ctx: &'c mut Ctx<'y>,
     tr: Tracker,
     table: WalkingEnergyTable,
     window: SlidingEnergyWindow,
@@ -819,7 +819,7 @@ struct Switcher<'c> {
     walk_steps: usize,
 }
 
-impl Switcher<'_> {
+impl Switcher<'_, '_> {
     /// The highest rise in the scan ahead, above the terrain under the body (m).
     fn rise_ahead(&self, s: &State) -> f64 {
         let here = s.body_pos[2] - s.height_above_terrain_m;
@@ -933,7 +933,7 @@ impl Switcher<'_> {
     }
 }
 
-impl StepHook for Switcher<'_> {
+impl StepHook for Switcher<'_, '_> {
     fn step(
         &mut self,
         sim: &mut Simulation,
@@ -945,7 +945,7 @@ impl StepHook for Switcher<'_> {
     }
 }
 
-fn mode_switch_episode(ctx: &mut Ctx, setup: Setup) -> Result<()> {
+fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     let Setup { mut sim, gait, .. } = setup;
     let roll = RollParams::from_file(ctx.config_dir.join("gait").join("roll.yaml"))?;
     let table = load_table(&ctx.cfg, &ctx.config_dir)?;
@@ -996,7 +996,7 @@ fn mode_switch_episode(ctx: &mut Ctx, setup: Setup) -> Result<()> {
 }
 
 fn roll_until_interrupted(
-    sw: &mut Switcher,
+    sw: &mut Switcher<'_, '_>,
     sim: &mut Simulation,
     params: &RollParams,
     speed: f64,
@@ -1012,7 +1012,7 @@ fn roll_until_interrupted(
 /// Walk: into the climbing posture, then the scripted climb toward the highest level in
 /// the scan ahead; when the gait has nothing left to do (or fails), hold the posture.
 fn walk_until_interrupted(
-    sw: &mut Switcher,
+    sw: &mut Switcher<'_, '_>,
     sim: &mut Simulation,
     gait: &GaitParams,
 ) -> Result<()> {
