@@ -1,5 +1,6 @@
 //! Control steps per second of the environments' core (no Python): `cargo run --release
-//! --example bench_env_core -- [steps] [n_envs] [residual|absolute]`.
+//! --example bench_env_core -- [steps] [n_envs] [residual|absolute] [amplitude]`: random actions
+//! uniform in ±amplitude (default 0: zero actions; the Python benchmark uses 0.3).
 use cricket_env::env::{BatchEnv, Reset, Task};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -12,10 +13,20 @@ fn main() {
     let mut env = BatchEnv::new(Task::Stairs, &dir, &over, n, Some(3000), true).unwrap();
     env.reset(&(0..n as u64).map(Reset::Seed).collect::<Vec<_>>())
         .unwrap();
-    let a = vec![0.0; 20 * n];
+    // Optional amplitude of random actions (uniform in ±amp; the Python benchmark uses 0.3).
+    let amp: f64 = args.get(4).map_or(0.0, |s| s.parse().unwrap());
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let acts: Vec<Vec<f64>> = (0..steps)
+        .map(|_| {
+            (0..20 * n)
+                .map(|_| amp * rng.random_range(-1.0..=1.0))
+                .collect()
+        })
+        .collect();
     let t = std::time::Instant::now();
-    for _ in 0..steps {
-        env.step(&a).unwrap();
+    for a in &acts {
+        env.step(a).unwrap();
     }
     let wall = t.elapsed().as_secs_f64();
     println!(

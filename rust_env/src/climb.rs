@@ -341,6 +341,7 @@ impl<'a> Climber<'a> {
         let track_floor = self.track_r - self.p.press_m - 0.003;
         // Why the level track (pitch 0) was rejected, for the error message.
         let mut flat_reason = String::new();
+        use std::borrow::Cow;
         // A front leg lifting off tilts its track tip up about the wrist, as far as it can,
         // rather than folding (a folded lift drags the track back along the ground).
         let lifting = in_air && self.lift_leg.get() == Some(leg);
@@ -353,12 +354,13 @@ impl<'a> Climber<'a> {
                 .collect()
         };
         for (i, &mag) in mags.iter().enumerate() {
-            let off = if i == 0 { 0.0 } else { 1.0 };
+            // Only the preferred pitch's reason is reported: the others are not formatted.
+            let keep = i == 0;
             for sign in [1.0, -1.0] {
                 if mag == 0.0 && sign < 0.0 {
                     continue;
                 }
-                let reason = match k.ik(&tip_b, sign * mag, &seed) {
+                let reason: Cow<'static, str> = match k.solve(&tip_b, sign * mag, &seed) {
                     Ok(q) => {
                         let frames = k.frames(&q);
                         let wrist = frames[3].translation.vector;
@@ -372,20 +374,24 @@ impl<'a> Climber<'a> {
                             wrist.x <= shoulder_x - WRIST_OUTBOARD_M
                         };
                         if !(in_air || mag == 0.0 || wrist.z > tip_b.z) {
-                            "the track would tilt tip up".to_string()
+                            "the track would tilt tip up".into()
                         } else if lifting && mag > 0.0 && wrist.z > tip_b.z {
-                            "a lifting track tilts tip up".to_string()
+                            "a lifting track tilts tip up".into()
                         } else if !q.iter().zip(&seed).all(|(a, b)| (a - b).abs() <= jump)
                             || (q[0] - seed[0]).abs() > MAX_YAW_JUMP_RAD
                             || q[2] * seed[2] < 0.0
                         {
-                            format!("the solution {q:.2?} jumps branch from {seed:.2?}")
+                            if keep {
+                                format!("the solution {q:.2?} jumps branch from {seed:.2?}").into()
+                            } else {
+                                "".into()
+                            }
                         } else if !outboard {
-                            "the wrist would pass inboard of the shoulder".to_string()
+                            "the wrist would pass inboard of the shoulder".into()
                         } else if q[2].abs() < MIN_KNEE_RAD {
-                            "the knee would be nearly straight".to_string()
+                            "the knee would be nearly straight".into()
                         } else if !self.segments_clear(&frames, 3..4, 8, track_floor, &pos, &rot) {
-                            "the track would dip into the terrain".to_string()
+                            "the track would dip into the terrain".into()
                         } else if !self.segments_clear(
                             &frames,
                             1..3,
@@ -394,15 +400,16 @@ impl<'a> Climber<'a> {
                             &pos,
                             &rot,
                         ) {
-                            "a link would rest on the terrain".to_string()
+                            "a link would rest on the terrain".into()
                         } else {
                             return Ok(q);
                         }
                     }
-                    Err(e) => e.to_string(),
+                    Err(m) if keep => m.into_error(k).to_string().into(),
+                    Err(_) => "".into(),
                 };
-                if off == 0.0 {
-                    flat_reason = reason;
+                if keep {
+                    flat_reason = reason.into_owned();
                 }
             }
         }

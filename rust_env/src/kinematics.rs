@@ -226,23 +226,36 @@ impl LegKinematics {
         tip_pitch: f64,
         seed: &[f64; 4],
     ) -> Result<[f64; 4]> {
+        self.solve(target_body, tip_pitch, seed)
+            .map_err(|m| m.into_error(self))
+    }
+
+    /// [`LegKinematics::ik`] with the reason for a miss kept as numbers, formatted only if
+    /// asked ([`IkMiss::into_error`]): the gait's planner tries many poses that miss, and
+    /// formatting every message cost several per cent of a control step.
+    pub fn solve(
+        &self,
+        target_body: &Vector3<f64>,
+        tip_pitch: f64,
+        seed: &[f64; 4],
+    ) -> std::result::Result<[f64; 4], IkMiss> {
         if !target_body.iter().all(|v| v.is_finite()) {
-            return Err(Error::invalid(
+            return Err(IkMiss::Invalid(Error::invalid(
                 "target_body",
                 format!("must be finite, got {:?}", target_body.as_slice()),
-            ));
+            )));
         }
         if !tip_pitch.is_finite() {
-            return Err(Error::invalid(
+            return Err(IkMiss::Invalid(Error::invalid(
                 "tip_pitch",
                 format!("must be finite, got {tip_pitch}"),
-            ));
+            )));
         }
         if !seed.iter().all(|v| v.is_finite()) {
-            return Err(Error::invalid(
+            return Err(IkMiss::Invalid(Error::invalid(
                 "seed",
                 format!("must be finite, got {seed:?}"),
-            ));
+            )));
         }
         let [d1, d2, d3, d4] = self.dh;
         let twist_ok = (d1.alpha - std::f64::consts::FRAC_PI_2).abs() < 1e-12
@@ -250,10 +263,10 @@ impl LegKinematics {
             && d3.alpha.abs() < 1e-12
             && d4.alpha.abs() < 1e-12;
         if !twist_ok || d2.a <= 0.0 || d3.a <= 0.0 {
-            return Err(Error::invalid(
+            return Err(IkMiss::Invalid(Error::invalid(
                 "dh",
                 "analytic IK needs alpha1 = pi/2, alpha2 = alpha3 = alpha4 = 0 and a2, a3 > 0",
-            ));
+            )));
         }
 
         let p = self
@@ -267,13 +280,9 @@ impl LegKinematics {
         let reach = (big_b * big_b + (d1.a + a2 + a3 + a4).powi(2)).sqrt();
         let dist = (p - Vector3::new(0.0, 0.0, d1.b)).norm();
         if l_abs2 < -1e-10 {
-            return Err(Error::Unreachable {
-                leg: self.name.clone(),
-                message: format!(
-                    "target out of reach: it is {:.4} m from the joint-1 axis, closer than the \
-                     lateral offset B = {big_b:.4} m",
-                    r2.sqrt()
-                ),
+            return Err(IkMiss::InsideOffset {
+                r: r2.sqrt(),
+                big_b,
             });
         }
         let l_abs = l_abs2.max(0.0).sqrt();
@@ -281,14 +290,14 @@ impl LegKinematics {
         let (sp, cp) = tip_pitch.sin_cos();
 
         let mut candidates: Vec<[f64; 4]> = Vec::with_capacity(8);
-        let mut wrist_dists = Vec::with_capacity(2);
-        for l_sign in [1.0, -1.0] {
+        let mut wrist_dists = [0.0; 2];
+        for (k, l_sign) in [1.0, -1.0].into_iter().enumerate() {
             let big_l = l_sign * l_abs;
             let theta1 = psi - (-big_b).atan2(big_l);
             let u = big_l - d1.a - a4 * cp;
             let v = p.z - d1.b - a4 * sp;
             let w2 = u * u + v * v;
-            wrist_dists.push(w2.sqrt());
+            wrist_dists[k] = w2.sqrt();
             let c3 = (w2 - a2 * a2 - a3 * a3) / (2.0 * a2 * a3);
             if !(-1.0 - 1e-9..=1.0 + 1e-9).contains(&c3) {
                 continue;
@@ -311,17 +320,12 @@ impl LegKinematics {
             }
         }
         if candidates.is_empty() {
-            return Err(Error::Unreachable {
-                leg: self.name.clone(),
-                message: format!(
-                    "target out of reach: it is {dist:.4} m from the shoulder (reach {reach:.4} m); \
-                     with tip pitch {tip_pitch:.4} rad the wrist point is {:.4} m / {:.4} m from \
-                     joint 2 (L > 0 / L < 0), outside the 2R annulus [{:.4}, {:.4}] m",
-                    wrist_dists[0],
-                    wrist_dists[1],
-                    (a2 - a3).abs(),
-                    a2 + a3
-                ),
+            return Err(IkMiss::OutOfReach {
+                dist,
+                reach,
+                tip_pitch,
+                wrist_dists,
+                annulus: [(a2 - a3).abs(), a2 + a3],
             });
         }
 
@@ -338,34 +342,94 @@ impl LegKinematics {
             Some(q) => Ok(std::array::from_fn(|i| {
                 q[i].clamp(self.lower[i], self.upper[i])
             })),
-            None => {
-                let nearest = candidates
+            None => Err(IkMiss::Limits {
+                dist,
+                reach,
+                solutions: candidates.len(),
+                nearest: candidates
                     .iter()
                     .min_by(|a, b| cost(a).total_cmp(&cost(b)))
                     .copied()
-                    .unwrap_or_default();
+                    .unwrap_or_default(),
+            }),
+        }
+    }
+}
+
+/// Why [`LegKinematics::solve`] found no solution, as numbers.
+#[derive(Debug)]
+pub enum IkMiss {
+    /// A non-finite input or an unsupported chain (already an error).
+    Invalid(Error),
+    /// The target is closer to the joint-1 axis than the lateral offset B.
+    InsideOffset { r: f64, big_b: f64 },
+    /// No wrist point lies within the 2R annulus.
+    OutOfReach {
+        dist: f64,
+        reach: f64,
+        tip_pitch: f64,
+        wrist_dists: [f64; 2],
+        annulus: [f64; 2],
+    },
+    /// Every solution breaks a joint limit.
+    Limits {
+        dist: f64,
+        reach: f64,
+        solutions: usize,
+        nearest: [f64; 4],
+    },
+}
+
+impl IkMiss {
+    /// The error [`LegKinematics::ik`] reports for this miss.
+    pub fn into_error(self, k: &LegKinematics) -> Error {
+        let message = match self {
+            IkMiss::Invalid(e) => return e,
+            IkMiss::InsideOffset { r, big_b } => format!(
+                "target out of reach: it is {r:.4} m from the joint-1 axis, closer than the \
+                 lateral offset B = {big_b:.4} m"
+            ),
+            IkMiss::OutOfReach {
+                dist,
+                reach,
+                tip_pitch,
+                wrist_dists,
+                annulus,
+            } => format!(
+                "target out of reach: it is {dist:.4} m from the shoulder (reach {reach:.4} m); \
+                 with tip pitch {tip_pitch:.4} rad the wrist point is {:.4} m / {:.4} m from \
+                 joint 2 (L > 0 / L < 0), outside the 2R annulus [{:.4}, {:.4}] m",
+                wrist_dists[0], wrist_dists[1], annulus[0], annulus[1]
+            ),
+            IkMiss::Limits {
+                dist,
+                reach,
+                solutions,
+                nearest,
+            } => {
                 let violations: Vec<String> = (0..4)
-                    .filter(|&i| nearest[i] < self.lower[i] || nearest[i] > self.upper[i])
+                    .filter(|&i| nearest[i] < k.lower[i] || nearest[i] > k.upper[i])
                     .map(|i| {
                         format!(
                             "theta{} = {:.4} outside [{:.4}, {:.4}]",
                             i + 1,
                             nearest[i],
-                            self.lower[i],
-                            self.upper[i]
+                            k.lower[i],
+                            k.upper[i]
                         )
                     })
                     .collect();
-                Err(Error::Unreachable {
-                    leg: self.name.clone(),
-                    message: format!(
-                        "target within reach ({dist:.4} m from the shoulder, reach {reach:.4} m) \
-                         but the joint limits exclude all {} solutions; nearest to the seed has {}",
-                        candidates.len(),
-                        violations.join(", ")
-                    ),
-                })
+                format!(
+                    "target within reach ({dist:.4} m from the shoulder, reach {reach:.4} m) \
+                     but the joint limits exclude all {solutions} solutions; nearest to the seed \
+                     has {}",
+                    violations.join(", ")
+                )
             }
+        };
+        Error::Unreachable {
+            leg: k.name.clone(),
+            message,
         }
     }
 }
