@@ -11,8 +11,15 @@ fn main() {
     let over: serde_yaml::Value =
         serde_yaml::from_str(&format!("{{residual: {}}}", mode == "residual")).unwrap();
     let mut env = BatchEnv::new(Task::Stairs, &dir, &over, n, Some(3000), true).unwrap();
-    env.reset(&(0..n as u64).map(Reset::Seed).collect::<Vec<_>>())
-        .unwrap();
+    let seed0: u64 = args.get(5).map_or(0, |s| s.parse().unwrap());
+    let t = std::time::Instant::now();
+    env.reset(
+        &(0..n as u64)
+            .map(|i| Reset::Seed(seed0 + i))
+            .collect::<Vec<_>>(),
+    )
+    .unwrap();
+    let reset_ms = t.elapsed().as_secs_f64() * 1e3;
     // Optional amplitude of random actions (uniform in ±amp; the Python benchmark uses 0.3).
     let amp: f64 = args.get(4).map_or(0.0, |s| s.parse().unwrap());
     use rand::{Rng, SeedableRng};
@@ -30,7 +37,7 @@ fn main() {
     }
     let wall = t.elapsed().as_secs_f64();
     println!(
-        "{mode}, {n} envs: {:.0} env steps/s ({:.1}x real time per env)",
+        "{mode}, {n} envs: {:.0} env steps/s ({:.1}x real time per env); first reset {reset_ms:.1} ms",
         (steps * n) as f64 / wall,
         steps as f64 * 0.02 / wall
     );

@@ -7,15 +7,17 @@
 //! for the next action: the gait keeps its sequential code and the agent its `step()`.
 //! Every command resumes the coroutine once and gets exactly one reply.
 //!
-//! [`Pool`] runs N such environments on `k = min(N, cores)` lanes: lane 0 on the calling
-//! thread, lanes 1..k on helper threads, environment `i` on lane `i % k`. A step costs one
-//! hand-off per helper thread (none for a single environment), instead of two thread
-//! wake-ups per environment, which cost about 100 µs each on this class of VM, as much as
-//! half a simulation step (measured: docs/performance.md).
+//! [`Pool`] runs N such environments on the calling thread and `min(N, cores) - 1` helper
+//! threads, each taking the next environment not yet stepped. A step costs one hand-off
+//! per helper (none for a single environment), instead of two thread wake-ups per
+//! environment, which cost about 100 µs each on this class of VM, as much as half a
+//! simulation step (measured: docs/performance.md).
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, Receiver, RecvError, Sender};
+use std::sync::Mutex;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -220,19 +222,48 @@ fn dead() -> Error {
     Error::invalid("env", "the environment has stopped (closed?)")
 }
 
-/// Commands for some of a lane's environments (by index within the lane), or replies.
-type Batch<T> = Vec<(usize, T)>;
+/// One [`Pool::call`]: the commands, claimed one at a time by whichever thread is free
+/// (the calling thread and every helper), and their replies.
+struct Job {
+    envs: std::sync::Arc<Vec<Mutex<Env>>>,
+    cmds: Vec<Mutex<Option<(usize, Cmd)>>>,
+    next: AtomicUsize,
+    replies: Vec<Mutex<Option<Reply>>>,
+}
 
-/// A helper thread that runs one lane's environments.
+impl Job {
+    /// Run commands until none is left unclaimed.
+    fn work(&self) {
+        loop {
+            let k = self.next.fetch_add(1, Ordering::Relaxed);
+            let Some(slot) = self.cmds.get(k) else {
+                return;
+            };
+            let Some((i, cmd)) = lock(slot).take() else {
+                continue;
+            };
+            let r = lock(&self.envs[i]).call(cmd);
+            *lock(&self.replies[k]) = Some(r);
+        }
+    }
+}
+
+/// A lock that a panic elsewhere cannot poison for good (every value here is replaced
+/// whole, never left half-written).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// A helper thread: it works on each [`Job`] it is sent and answers when it finds none left.
 struct Helper {
-    tx: Option<Sender<Batch<Cmd>>>,
-    rx: Receiver<Batch<Reply>>,
+    tx: Option<Sender<std::sync::Arc<Job>>>,
+    rx: Receiver<()>,
     handle: Option<JoinHandle<()>>,
 }
 
 impl Drop for Helper {
     fn drop(&mut self) {
-        // Closing the channel ends the thread, which drops (closes) its environments.
+        // Closing the channel ends the thread.
         self.tx.take();
         if let Some(h) = self.handle.take() {
             let _ = h.join();
@@ -240,10 +271,11 @@ impl Drop for Helper {
     }
 }
 
-/// N environments on `min(N, cores)` lanes (see the module documentation).
+/// N environments stepped by the calling thread and `min(N, cores) - 1` helper threads,
+/// each taking the next unclaimed environment until all have stepped: an environment with
+/// a slow step (a reset, a re-plan) does not hold up the others' threads.
 pub(crate) struct Pool {
-    n: usize,
-    local: Vec<Env>,
+    envs: std::sync::Arc<Vec<Mutex<Env>>>,
     helpers: Vec<Helper>,
 }
 
@@ -251,110 +283,75 @@ impl Pool {
     /// `n` environments of `task`.
     pub fn new(task: Task, cfg: &EnvConfig, config_dir: PathBuf, n: usize) -> Result<Pool> {
         let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-        let lanes = n.clamp(1, cores.max(1));
-        let on_lane = |l: usize| (l..n).step_by(lanes).count();
-        let local = (0..on_lane(0))
-            .map(|_| Env::new(task, cfg.clone(), config_dir.clone()))
+        let threads = n.clamp(1, cores.max(1));
+        let envs = (0..n)
+            .map(|_| Env::new(task, cfg.clone(), config_dir.clone()).map(Mutex::new))
             .collect::<Result<Vec<_>>>()?;
-        let mut helpers = Vec::with_capacity(lanes - 1);
-        for l in 1..lanes {
-            let (tx, hrx) = channel::<Batch<Cmd>>();
-            let (htx, rx) = channel::<Batch<Reply>>();
-            let (cfg, dir, count) = (cfg.clone(), config_dir.clone(), on_lane(l));
-            // The thread builds its own environments and reports whether that worked.
-            let (ready_tx, ready_rx) = channel::<Result<()>>();
+        let mut helpers = Vec::with_capacity(threads - 1);
+        for h in 1..threads {
+            let (tx, hrx) = channel::<std::sync::Arc<Job>>();
+            let (htx, rx) = channel::<()>();
             let handle = std::thread::Builder::new()
-                .name(format!("cricket-env-{l}"))
+                .name(format!("cricket-env-{h}"))
                 .spawn(move || {
-                    let envs = (0..count)
-                        .map(|_| Env::new(task, cfg.clone(), dir.clone()))
-                        .collect::<Result<Vec<_>>>();
-                    let mut envs = match envs {
-                        Ok(e) => {
-                            let _ = ready_tx.send(Ok(()));
-                            e
-                        }
-                        Err(e) => {
-                            let _ = ready_tx.send(Err(e));
-                            return;
-                        }
-                    };
-                    while let Ok(batch) = recv_spin(&hrx) {
-                        let out = batch
-                            .into_iter()
-                            .map(|(i, c)| (i, envs[i].call(c)))
-                            .collect();
-                        if htx.send(out).is_err() {
+                    while let Ok(job) = recv_spin(&hrx) {
+                        job.work();
+                        drop(job);
+                        if htx.send(()).is_err() {
                             return;
                         }
                     }
                 })
                 .map_err(|e| Error::invalid("n_envs", format!("cannot start a thread: {e}")))?;
-            let helper = Helper {
+            helpers.push(Helper {
                 tx: Some(tx),
                 rx,
                 handle: Some(handle),
-            };
-            ready_rx.recv().map_err(|_| helper_died())??;
-            helpers.push(helper);
+            });
         }
-        Ok(Pool { n, local, helpers })
+        Ok(Pool {
+            envs: std::sync::Arc::new(envs),
+            helpers,
+        })
     }
 
     /// Number of environments.
     pub fn len(&self) -> usize {
-        self.n
+        self.envs.len()
     }
 
     /// Run each `(environment, command)` pair; the replies come back in the same order.
-    /// The calling thread runs lane 0's share while the helpers run theirs.
+    /// An environment appears at most once.
     pub fn call(&mut self, cmds: Vec<(usize, Cmd)>) -> Result<Vec<Reply>> {
-        let lanes = self.helpers.len() + 1;
-        let order: Vec<(usize, usize)> = cmds.iter().map(|(i, _)| (i % lanes, i / lanes)).collect();
-        let mut per_lane: Vec<Batch<Cmd>> = (0..lanes).map(|_| Vec::new()).collect();
-        for (i, c) in cmds {
-            if i >= self.n {
-                return Err(Error::invalid(
-                    "index",
-                    format!("must be < {}, got {i}", self.n),
-                ));
-            }
-            per_lane[i % lanes].push((i / lanes, c));
+        let n = self.len();
+        if let Some(&(i, _)) = cmds.iter().find(|(i, _)| *i >= n) {
+            return Err(Error::invalid("index", format!("must be < {n}, got {i}")));
         }
-        let mut local_cmds = std::mem::take(&mut per_lane[0]);
-        for (h, batch) in self.helpers.iter().zip(per_lane.drain(1..)) {
-            if !batch.is_empty() {
-                h.tx.as_ref()
-                    .ok_or_else(helper_died)?
-                    .send(batch)
-                    .map_err(|_| helper_died())?;
-            }
+        let k = cmds.len();
+        let job = std::sync::Arc::new(Job {
+            envs: self.envs.clone(),
+            cmds: cmds.into_iter().map(|c| Mutex::new(Some(c))).collect(),
+            next: AtomicUsize::new(0),
+            replies: (0..k).map(|_| Mutex::new(None)).collect(),
+        });
+        // Helpers only for a job with work to share.
+        let helping = self.helpers.len().min(k.saturating_sub(1));
+        for h in &self.helpers[..helping] {
+            h.tx.as_ref()
+                .ok_or_else(helper_died)?
+                .send(job.clone())
+                .map_err(|_| helper_died())?;
         }
-        let mut replies: Vec<Vec<Option<Reply>>> = (0..lanes).map(|_| Vec::new()).collect();
-        replies[0] = (0..self.local.len()).map(|_| None).collect();
-        for (i, c) in local_cmds.drain(..) {
-            replies[0][i] = Some(self.local[i].call(c));
+        job.work();
+        for h in &self.helpers[..helping] {
+            recv_spin(&h.rx).map_err(|_| helper_died())?;
         }
-        for (l, h) in self.helpers.iter().enumerate() {
-            let lane = l + 1;
-            if !order.iter().any(|&(ln, _)| ln == lane) {
-                continue;
-            }
-            let got = recv_spin(&h.rx).map_err(|_| helper_died())?;
-            let slots = &mut replies[lane];
-            for (i, r) in got {
-                if slots.len() <= i {
-                    slots.resize_with(i + 1, || None);
-                }
-                slots[i] = Some(r);
-            }
-        }
-        order
+        let job = std::sync::Arc::try_unwrap(job).map_err(|_| helper_died())?;
+        job.replies
             .into_iter()
-            .map(|(l, i)| {
-                replies[l]
-                    .get_mut(i)
-                    .and_then(Option::take)
+            .map(|r| {
+                r.into_inner()
+                    .unwrap_or_else(|p| p.into_inner())
                     .ok_or_else(helper_died)
             })
             .collect()
