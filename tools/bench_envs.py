@@ -8,7 +8,8 @@ Prints Markdown tables (used in docs/performance.md):
 2. Environment steps per second with 1, 2, 4, 8 and 16 environments for the native vector
    environment (cricket_gym.sb3.CricketVecEnv: N simulations stepped in Rust in one call),
    stable-baselines3's DummyVecEnv and SubprocVecEnv over the same environment, and the
-   ratios the targets are stated in.
+   ratios the targets are stated in. Each environment takes the same number of steps in every
+   row, and the three kinds are measured in turn within each repeat.
 3. Memory: resident set size added per environment (native vector environment, 16 vs 1).
 
 Random actions scaled by 0.3 (the residual gait keeps walking); episodes that end are reset.
@@ -45,13 +46,16 @@ def rss_mb() -> float:
     return float("nan")
 
 
-def vec_rate(venv: VecEnv, total_steps: int, seed: int) -> float:
-    """Environment steps per second of a VecEnv (all environments counted)."""
+def vec_rate(venv: VecEnv, steps_per_env: int, seed: int) -> float:
+    """Environment steps per second of a VecEnv (all environments counted), each
+    environment taking ``steps_per_env`` steps: every row simulates the same stretch of
+    each episode, whatever the number of environments (the gait's steps differ in cost
+    along a climb)."""
     venv.seed(seed)
     venv.reset()
     n = venv.num_envs
     rng = np.random.default_rng(seed)
-    calls = max(total_steps // n, 20)
+    calls = max(steps_per_env, 20) + 1
     acts = (0.3 * rng.uniform(-1, 1, size=(calls, n, 20))).astype(np.float32)
     venv.step(acts[0])  # warm-up (subprocess start-up is not throughput)
     start = time.perf_counter()
@@ -68,7 +72,15 @@ def make_single() -> gym.Env:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3000, help="environment steps per row")
+    parser.add_argument(
+        "--steps", type=int, default=3000, help="steps of the single-environment rows"
+    )
+    parser.add_argument(
+        "--steps-per-env",
+        type=int,
+        default=1000,
+        help="steps of each environment in the vector rows",
+    )
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--envs", type=int, nargs="+", default=[1, 2, 4, 8, 16])
     parser.add_argument("--no-ant", action="store_true", help="skip the Ant-v5 reference")
@@ -101,17 +113,25 @@ def main() -> None:
             "dummy": lambda n=n: DummyVecEnv([make_single] * n),
             "subproc": lambda n=n: SubprocVecEnv([make_single] * n, start_method="forkserver"),
         }
-        for kind, mk in makers.items():
-            rates = sorted(vec_rate(mk(), args.steps, s) for s in range(args.repeats))
-            table[kind][n] = rates[len(rates) // 2]
+        rates: dict[str, list[float]] = {k: [] for k in makers}
+        for s in range(args.repeats):
+            for kind, mk in makers.items():
+                rates[kind].append(vec_rate(mk(), args.steps_per_env, s))
+        for kind, r in rates.items():
+            table[kind][n] = sorted(r)[len(r) // 2]
     base = table["native"][args.envs[0]]
+    single = ours[len(ours) // 2]
     print(
-        "| envs | native steps/s | × native 1 env | DummyVecEnv | SubprocVecEnv | native / Subproc |"
+        "| envs | native steps/s | × native 1 env | × gym.make env | DummyVecEnv | SubprocVecEnv "
+        "| native / Subproc |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for n in args.envs:
         nat, dum, sub = table["native"][n], table["dummy"][n], table["subproc"][n]
-        print(f"| {n} | {nat:.0f} | {nat / base:.2f} | {dum:.0f} | {sub:.0f} | {nat / sub:.2f} |")
+        print(
+            f"| {n} | {nat:.0f} | {nat / base:.2f} | {nat / single:.2f} | {dum:.0f} | {sub:.0f} "
+            f"| {nat / sub:.2f} |"
+        )
 
     # 3. Memory per environment.
     one = CricketVecEnv(ENV_ID, n_envs=1)

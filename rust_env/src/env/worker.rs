@@ -229,6 +229,8 @@ struct Job {
     cmds: Vec<Mutex<Option<(usize, Cmd)>>>,
     next: AtomicUsize,
     replies: Vec<Mutex<Option<Reply>>>,
+    /// Replies stored so far: the job is finished at `cmds.len()`.
+    done: AtomicUsize,
 }
 
 impl Job {
@@ -244,6 +246,7 @@ impl Job {
             };
             let r = lock(&self.envs[i]).call(cmd);
             *lock(&self.replies[k]) = Some(r);
+            self.done.fetch_add(1, Ordering::Release);
         }
     }
 }
@@ -254,10 +257,9 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// A helper thread: it works on each [`Job`] it is sent and answers when it finds none left.
+/// A helper thread: it works on each [`Job`] it is sent until none of its commands is left.
 struct Helper {
     tx: Option<Sender<std::sync::Arc<Job>>>,
-    rx: Receiver<()>,
     handle: Option<JoinHandle<()>>,
 }
 
@@ -290,22 +292,16 @@ impl Pool {
         let mut helpers = Vec::with_capacity(threads - 1);
         for h in 1..threads {
             let (tx, hrx) = channel::<std::sync::Arc<Job>>();
-            let (htx, rx) = channel::<()>();
             let handle = std::thread::Builder::new()
                 .name(format!("cricket-env-{h}"))
                 .spawn(move || {
                     while let Ok(job) = recv_spin(&hrx) {
                         job.work();
-                        drop(job);
-                        if htx.send(()).is_err() {
-                            return;
-                        }
                     }
                 })
                 .map_err(|e| Error::invalid("n_envs", format!("cannot start a thread: {e}")))?;
             helpers.push(Helper {
                 tx: Some(tx),
-                rx,
                 handle: Some(handle),
             });
         }
@@ -333,6 +329,7 @@ impl Pool {
             cmds: cmds.into_iter().map(|c| Mutex::new(Some(c))).collect(),
             next: AtomicUsize::new(0),
             replies: (0..k).map(|_| Mutex::new(None)).collect(),
+            done: AtomicUsize::new(0),
         });
         // Helpers only for a job with work to share.
         let helping = self.helpers.len().min(k.saturating_sub(1));
@@ -343,17 +340,22 @@ impl Pool {
                 .map_err(|_| helper_died())?;
         }
         job.work();
-        for h in &self.helpers[..helping] {
-            recv_spin(&h.rx).map_err(|_| helper_died())?;
+        // Wait only for commands a helper has claimed and not yet finished; a helper that
+        // wakes after the calling thread took everything finds nothing to do, and is not
+        // waited for (waking a sleeping thread is the cost this pool exists to avoid).
+        while job.done.load(Ordering::Acquire) < k {
+            if self
+                .helpers
+                .iter()
+                .any(|h| h.handle.as_ref().is_some_and(|t| t.is_finished()))
+            {
+                return Err(helper_died());
+            }
+            std::thread::yield_now();
         }
-        let job = std::sync::Arc::try_unwrap(job).map_err(|_| helper_died())?;
         job.replies
-            .into_iter()
-            .map(|r| {
-                r.into_inner()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .ok_or_else(helper_died)
-            })
+            .iter()
+            .map(|r| lock(r).take().ok_or_else(helper_died))
             .collect()
     }
 }
