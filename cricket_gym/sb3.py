@@ -94,7 +94,7 @@ class CricketVecEnv(VecEnv):
         return self._obs.copy(), self._rew.astype(np.float32), dones, list(infos)
 
     def close(self) -> None:
-        """Stop the worker threads; safe to call twice."""
+        """Stop the environments and their helper threads; safe to call twice."""
         self._core.close()
         if self._renderer is not None:
             self._renderer.close()

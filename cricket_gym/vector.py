@@ -3,8 +3,9 @@
 :class:`CricketVectorEnv` is a Gymnasium ``VectorEnv`` (what ``gymnasium.make_vec`` returns
 for the cricket_gym ids); :class:`cricket_gym.sb3.CricketVecEnv` is the same core as a
 stable-baselines3 ``VecEnv``. Both step a :class:`cricket_gym._core.BatchEnv`: one call
-sends the N actions to N worker threads, which step their simulations in parallel with the
-GIL released, and the results are written into arrays allocated once. Episodes that end are
+hands the N actions to the calling thread and a helper thread per further core, which step
+the simulations in parallel with the GIL released, and the results are written into arrays
+allocated once. Episodes that end are
 reset in the same step (``AutoresetMode.SAME_STEP``).
 """
 
@@ -146,7 +147,7 @@ class CricketVectorEnv(VectorEnv[Any, Any, Any]):
         )
 
     def close_extras(self, **kwargs: Any) -> None:
-        """Stop the worker threads."""
+        """Stop the environments and their helper threads."""
         self._core.close()
         if self._renderer is not None:
             self._renderer.close()

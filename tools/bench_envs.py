@@ -9,7 +9,8 @@ Prints Markdown tables (used in docs/performance.md):
    environment (cricket_gym.sb3.CricketVecEnv: N simulations stepped in Rust in one call),
    stable-baselines3's DummyVecEnv and SubprocVecEnv over the same environment, and the
    ratios the targets are stated in. Each environment takes the same number of steps in every
-   row, and the three kinds are measured in turn within each repeat.
+   row; each repeat measures every row and kind in turn, and the ratios are taken within a
+   repeat (then the median), because this machine's speed drifts over minutes.
 3. Memory: resident set size added per environment (native vector environment, 16 vs 1).
 
 Random actions scaled by 0.3 (the residual gait keeps walking); episodes that end are reset.
@@ -106,31 +107,37 @@ def main() -> None:
         print(f"\nreal-time factor ratio CricketStairs-v0 / Ant-v5: {r:.2f}\n")
 
     # 2. Vector environments.
-    table: dict[str, dict[int, float]] = {"native": {}, "dummy": {}, "subproc": {}}
-    for n in args.envs:
-        makers = {
-            "native": lambda n=n: CricketVecEnv(ENV_ID, n_envs=n),
-            "dummy": lambda n=n: DummyVecEnv([make_single] * n),
-            "subproc": lambda n=n: SubprocVecEnv([make_single] * n, start_method="forkserver"),
-        }
-        rates: dict[str, list[float]] = {k: [] for k in makers}
-        for s in range(args.repeats):
-            for kind, mk in makers.items():
-                rates[kind].append(vec_rate(mk(), args.steps_per_env, s))
-        for kind, r in rates.items():
-            table[kind][n] = sorted(r)[len(r) // 2]
-    base = table["native"][args.envs[0]]
+    # Every repeat measures every row and kind in turn, so that the machine's drift over
+    # minutes spreads over all of them; ratios are taken within a repeat, then the median.
+    kinds = ("native", "dummy", "subproc")
+    runs: dict[tuple[str, int], list[float]] = {(k, n): [] for k in kinds for n in args.envs}
+    for s in range(args.repeats):
+        for n in args.envs:
+            makers = {
+                "native": lambda n=n: CricketVecEnv(ENV_ID, n_envs=n),
+                "dummy": lambda n=n: DummyVecEnv([make_single] * n),
+                "subproc": lambda n=n: SubprocVecEnv([make_single] * n, start_method="forkserver"),
+            }
+            for kind in kinds:
+                runs[(kind, n)].append(vec_rate(makers[kind](), args.steps_per_env, s))
+
+    def med(xs: list[float]) -> float:
+        return sorted(xs)[len(xs) // 2]
+
+    one = args.envs[0]
     single = ours[len(ours) // 2]
     print(
-        "| envs | native steps/s | × native 1 env | × gym.make env | DummyVecEnv | SubprocVecEnv "
-        "| native / Subproc |"
+        f"| envs | native steps/s | × native {one} env (same repeat) | × gym.make env "
+        "| DummyVecEnv | SubprocVecEnv | native / Subproc (same repeat) |"
     )
     print("|---|---|---|---|---|---|---|")
     for n in args.envs:
-        nat, dum, sub = table["native"][n], table["dummy"][n], table["subproc"][n]
+        nat = runs[("native", n)]
+        scale = med([a / b for a, b in zip(nat, runs[("native", one)])])
+        vs_sub = med([a / b for a, b in zip(nat, runs[("subproc", n)])])
         print(
-            f"| {n} | {nat:.0f} | {nat / base:.2f} | {nat / single:.2f} | {dum:.0f} | {sub:.0f} "
-            f"| {nat / sub:.2f} |"
+            f"| {n} | {med(nat):.0f} | {scale:.2f} | {med(nat) / single:.2f} "
+            f"| {med(runs[('dummy', n)]):.0f} | {med(runs[('subproc', n)]):.0f} | {vs_sub:.2f} |"
         )
 
     # 3. Memory per environment.

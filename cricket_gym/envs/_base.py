@@ -313,7 +313,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         return rgb
 
     def close(self) -> None:
-        """Stop the simulation thread and close any window; safe to call twice."""
+        """Stop the simulation and close any window; safe to call twice."""
         core = getattr(self, "_core", None)
         if core is not None:
             core.close()

@@ -42,7 +42,7 @@ pub enum Error {
     /// was running inside it); never seen by users of the environments.
     #[error("interrupted: {0}")]
     Interrupted(String),
-    /// A bug: a panic caught on an environment's worker thread, with its message.
+    /// A bug: a panic caught inside an environment, with its message.
     #[error("internal error: {0}")]
     Internal(String),
     /// A file could not be read.

@@ -135,3 +135,26 @@ fn mode_switch_rolls_walks_and_counts_switches() {
     let e = env.step(&[2.0]).unwrap_err().to_string();
     assert!(e.contains("[0, 2)"), "{e}");
 }
+
+#[test]
+fn a_batch_shared_among_threads_matches_single_environments() {
+    // Five environments on at most two threads: the calling thread and a helper take them
+    // in turn, in whatever order they get to them; each must still step as if alone.
+    let n = 5;
+    let seeds: Vec<u64> = (20..20 + n as u64).collect();
+    let wiggle = |k: usize, i: usize| (0.5 * ((k * 3 + i) as f64).cos()).clamp(-1.0, 1.0);
+    let mut many = batch(Task::Stairs, n, "{}");
+    let a = run(&mut many, &seeds, 60, wiggle);
+    for (e, &seed) in seeds.iter().enumerate() {
+        let mut one = batch(Task::Stairs, 1, "{}");
+        let b = run(&mut one, &[seed], 60, wiggle);
+        // The batch stops at the first episode end; a single environment ends no earlier.
+        assert!(b.len() >= a.len(), "environment {e} ended early when alone");
+        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+            assert_eq!(x[e].obs, y[0].obs, "environment {e}, step {k}");
+            assert_eq!(x[e].reward, y[0].reward, "environment {e}, step {k}");
+        }
+    }
+    // Dropping a batch mid-episode closes every environment cleanly.
+    drop(many);
+}

@@ -1,8 +1,8 @@
 //! The reinforcement-learning environments behind `cricket_gym`'s Gymnasium classes.
 //!
-//! [`BatchEnv`] holds N environments of one task, each on its worker thread
-//! ([`worker`]); one [`BatchEnv::step`] sends the N actions, the workers step their
-//! simulations in parallel, and the results come back in order. A single Gymnasium
+//! [`BatchEnv`] holds N environments of one task, each a coroutine ([`worker`]); one
+//! [`BatchEnv::step`] hands the N actions to the calling thread and its helpers, which step
+//! the simulations in parallel, and the results come back in order. A single Gymnasium
 //! environment is a batch of one, so the vector environment matches N single environments
 //! step for step. The tasks ([`tasks`]) build each episode's simulation, observation,
 //! reward and termination; [`config`] reads `configs/env/`.

@@ -1,6 +1,6 @@
 //! The three tasks: how an episode is built, observed, rewarded and ended.
 //!
-//! Each runs on its worker thread (see [`super::worker`]): [`episode`] builds the
+//! Each runs in its environment's coroutine (see [`super::worker`]): [`episode`] builds the
 //! simulation from the reset seed, answers the reset with the first observation, and then
 //! serves one action per step until a reset or close interrupts it.
 

@@ -412,7 +412,7 @@ fn main_loop(ctx: &mut Ctx) {
 
 fn panicked(payload: &(dyn std::any::Any + Send)) -> Error {
     Error::Internal(format!(
-        "panic on an environment's thread: {}",
+        "panic inside an environment: {}",
         panic_message(payload)
     ))
 }

@@ -366,14 +366,15 @@ impl PyBatchEnv {
         Ok(out)
     }
 
-    /// Test hook: make environment `index`'s worker thread panic; raises the panic as
+    /// Test hook: make environment `index` panic inside its episode; raises the panic as
     /// `CricketGymError`, and the environment needs `reset()` afterwards.
     #[pyo3(signature = (index=0))]
     fn _panic_for_test(&self, py: Python<'_>, index: usize) -> PyResult<()> {
         self.with(py, move |e| e.panic_for_test(index))
     }
 
-    /// Stop the worker threads; later calls raise. Calling it again does nothing.
+    /// Stop the environments and their helper threads; later calls raise. Calling it again
+    /// does nothing.
     fn close(&self, py: Python<'_>) -> PyResult<()> {
         let inner = &self.inner;
         guarded(py, move || {
