@@ -322,6 +322,30 @@ impl<'a> Climber<'a> {
         body: &Vector3<f64>,
         seed: &[f64; 4],
     ) -> Result<[f64; 4]> {
+        self.leg_pose(leg, foot, body, seed, true)
+    }
+
+    /// Whether [`Climber::leg_ik_from`] finds a pose, without building its error message (the
+    /// planner's searches try many poses that fail and only ask whether one does).
+    fn leg_reaches(
+        &self,
+        leg: usize,
+        foot: &Vector3<f64>,
+        body: &Vector3<f64>,
+        seed: &[f64; 4],
+    ) -> Option<[f64; 4]> {
+        self.leg_pose(leg, foot, body, seed, false).ok()
+    }
+
+    /// [`Climber::leg_ik_from`]; with `explain` false a failure's error says only that.
+    fn leg_pose(
+        &self,
+        leg: usize,
+        foot: &Vector3<f64>,
+        body: &Vector3<f64>,
+        seed: &[f64; 4],
+        explain: bool,
+    ) -> Result<[f64; 4]> {
         let (pos, rot) = self.body_cmd(body);
         let tip_b = rot.inverse() * (foot - pos);
         let k = &self.r.legs.legs[leg];
@@ -355,7 +379,7 @@ impl<'a> Climber<'a> {
         };
         for (i, &mag) in mags.iter().enumerate() {
             // Only the preferred pitch's reason is reported: the others are not formatted.
-            let keep = i == 0;
+            let keep = explain && i == 0;
             for sign in [1.0, -1.0] {
                 if mag == 0.0 && sign < 0.0 {
                     continue;
@@ -413,6 +437,9 @@ impl<'a> Climber<'a> {
                 }
             }
         }
+        if !explain {
+            return Err(Error::invalid("climb", "no safe pose (not explained)"));
+        }
         Err(Error::invalid(
             "climb",
             format!(
@@ -422,6 +449,15 @@ impl<'a> Climber<'a> {
                 tip_b.as_slice()
             ),
         ))
+    }
+
+    /// Whether every leg reaches its foot in `feet` from `body` ([`Climber::all_targets`]
+    /// is `Ok`), without building error messages.
+    fn all_reach(&self, feet: &[Vector3<f64>; 4], body: &Vector3<f64>) -> bool {
+        (0..4).all(|leg| {
+            let seed: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
+            self.leg_reaches(leg, &feet[leg], body, &seed).is_some()
+        })
     }
 
     fn all_targets(
@@ -542,7 +578,7 @@ impl<'a> Climber<'a> {
         self.body_drops()
             .iter()
             .filter_map(|&d| self.dropped_z(x, d))
-            .find(|&z| self.all_targets(feet, &Vector3::new(x, y, z)).is_ok())
+            .find(|&z| self.all_reach(feet, &Vector3::new(x, y, z)))
             .unwrap_or_else(|| self.body_z(x))
     }
 
@@ -668,11 +704,11 @@ impl<'a> Climber<'a> {
         let mut q: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
         for (i, p) in self.swing_path(leg, x, h).iter().enumerate() {
             self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
-            let r = self.leg_ik_from(leg, p, body, &q);
+            let r = self.leg_reaches(leg, p, body, &q);
             self.lift_leg.set(None);
             match r {
-                Ok(next) => q = next,
-                Err(_) => return false,
+                Some(next) => q = next,
+                None => return false,
             }
         }
         true
@@ -717,7 +753,7 @@ impl<'a> Climber<'a> {
                     };
                     let b = Vector3::new(x, self.body.y + dy, z);
                     if self.predicted_margin(leg, dx, dy, leg_dx) >= need
-                        && self.all_targets(&self.feet, &b).is_ok()
+                        && self.all_reach(&self.feet, &b)
                     {
                         out.push(b);
                     }
@@ -845,7 +881,7 @@ impl<'a> Climber<'a> {
         for _ in 0..3 {
             let b = plan.2;
             if (b - self.body).norm() > 0.004 {
-                if self.all_targets(&self.feet, &b).is_err() {
+                if !self.all_reach(&self.feet, &b) {
                     break;
                 }
                 self.go(self.feet, b, true)?;
@@ -873,9 +909,7 @@ impl<'a> Climber<'a> {
         }
         let (x1, h) = (plan.0, plan.1);
         // The planted tracks may have crept during the shift: the others must still hold.
-        if !self.swing_reaches(leg, x1, h, &self.body)
-            || self.all_targets(&self.feet, &self.body).is_err()
-        {
+        if !self.swing_reaches(leg, x1, h, &self.body) || !self.all_reach(&self.feet, &self.body) {
             return Ok(false);
         }
         let path = self.swing_path(leg, x1, h);
