@@ -61,6 +61,7 @@
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use crate::config::{RobotConfig, SimConfig};
@@ -310,8 +311,12 @@ impl<'a> Climber<'a> {
     /// Joint angles of one leg with its tip at `foot` (world) for a body at `body`: a level
     /// track if it reaches, else the least tip-down tilt that does.
     fn leg_ik(&self, leg: usize, foot: &Vector3<f64>, body: &Vector3<f64>) -> Result<[f64; 4]> {
-        let seed: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
-        self.leg_ik_from(leg, foot, body, &seed)
+        self.leg_ik_from(leg, foot, body, &self.leg_targets(leg))
+    }
+
+    /// `leg`'s present joint targets (the seed a move of it starts from).
+    fn leg_targets(&self, leg: usize) -> [f64; 4] {
+        std::array::from_fn(|j| self.r.targets[leg * 4 + j])
     }
 
     /// [`Climber::leg_ik`] from an explicit seed (the joint angles the move starts from).
@@ -365,7 +370,6 @@ impl<'a> Climber<'a> {
         let track_floor = self.track_r - self.p.press_m - 0.003;
         // Why the level track (pitch 0) was rejected, for the error message.
         let mut flat_reason = String::new();
-        use std::borrow::Cow;
         // A front leg lifting off tilts its track tip up about the wrist, as far as it can,
         // rather than folding (a folded lift drags the track back along the ground).
         let lifting = in_air && self.lift_leg.get() == Some(leg);
@@ -455,8 +459,8 @@ impl<'a> Climber<'a> {
     /// is `Ok`), without building error messages.
     fn all_reach(&self, feet: &[Vector3<f64>; 4], body: &Vector3<f64>) -> bool {
         (0..4).all(|leg| {
-            let seed: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
-            self.leg_reaches(leg, &feet[leg], body, &seed).is_some()
+            self.leg_reaches(leg, &feet[leg], body, &self.leg_targets(leg))
+                .is_some()
         })
     }
 
@@ -701,7 +705,7 @@ impl<'a> Climber<'a> {
 
     /// Whether every move of a swing reaches from `body`.
     fn swing_reaches(&self, leg: usize, x: f64, h: f64, body: &Vector3<f64>) -> bool {
-        let mut q: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
+        let mut q = self.leg_targets(leg);
         for (i, p) in self.swing_path(leg, x, h).iter().enumerate() {
             self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
             let r = self.leg_reaches(leg, p, body, &q);
@@ -809,7 +813,7 @@ impl<'a> Climber<'a> {
             }
             if std::env::var_os("CRICKET_CLIMB_DEBUG").is_some() && h > cur_level + 0.01 {
                 for b in &bodies {
-                    let mut q: [f64; 4] = std::array::from_fn(|j| self.r.targets[leg * 4 + j]);
+                    let mut q = self.leg_targets(leg);
                     for (i, p) in self.swing_path(leg, x, h).iter().enumerate() {
                         self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
                         let r = self.leg_ik_from(leg, p, b, &q);

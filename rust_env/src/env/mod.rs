@@ -408,13 +408,8 @@ impl BatchEnv {
         }
     }
 
+    /// One command to environment `i` (an index out of range is [`Pool::call`]'s error).
     fn call_one(&mut self, i: usize, cmd: Cmd) -> Result<Reply> {
-        if i >= self.len() {
-            return Err(Error::invalid(
-                "index",
-                format!("must be < {}, got {i}", self.len()),
-            ));
-        }
         let mut r = self.pool.call(vec![(i, cmd)])?;
         r.pop().ok_or_else(protocol)
     }

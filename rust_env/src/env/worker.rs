@@ -30,8 +30,8 @@ use crate::error::{Error, Result};
 use crate::sim::Simulation;
 
 /// How long a waiting thread polls its channel (yielding the CPU between polls) before it
-/// sleeps. Waking a sleeping thread costs about 100 µs on this class of VM; a helper's next
-/// batch or its reply usually arrives well within this. Helpers never outnumber the cores,
+/// sleeps. Waking a sleeping thread costs about 100 µs on this class of VM; during stepping
+/// a helper's next job usually arrives well within this. Helpers never outnumber the cores,
 /// so the polling takes no CPU from a thread that has work.
 const SPIN: Duration = Duration::from_micros(300);
 
