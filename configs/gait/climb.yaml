@@ -3,14 +3,14 @@
 # below are what walks the simulated robot on flat ground with a positive stability margin
 # at every step (rust_env/tests/stance.rs, rust_env/src/gait.rs tests).
 stride_m: 0.06               # how far a leg moves forward in one movement loop
-clearance_m: 0.07            # how high a leg lifts (the joints' compliance eats 2-4 cm of it)
+clearance_m: 0.05            # how high a leg lifts (the joints' compliance eats 2-4 cm of it). Tuned in session 7 with the body settings below (tools/tune_climb.py; docs/results/README.md)
 body_shift_m: 0.07           # forward/backward body shift before the front/rear legs move
 max_joint_acc_rad_s2: 3.0    # joint acceleration limit of every quintic move (held constant, as the paper). Tuned: 3.0 climbs 1 h_t in 68.5 s for 1028 J/m (2.0: 79.6 s, 1239 J/m) and succeeds at all 135 corners of the domain randomisation tried at 0.6-1 h_t (2.0: 133, 3.5: 129; docs/results/README.md)
 min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin is at least this
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)
 # Climbing (the phases of Fig. 4). ASSUMPTIONS as above: the paper gives no numbers.
-body_height_m: 0.24          # body-centre height above the mean support level (3 cm above the walking posture: room for a front leg to fold over a riser)
+body_height_m: 0.27          # body-centre height above the mean support level: room for a front leg to fold over a riser (0.24 until session 7: tuned, see clearance_m)
 body_clearance_m: 0.04       # gap kept between the body's underside and the terrain below it
 edge_margin_m: 0.0           # a planted track keeps this far (beyond its capsule radius) from the far edge of its level
 max_step_m: 0.45             # longest forward move of a leg in one loop (onto a step)
@@ -19,22 +19,22 @@ max_body_shift_m: 0.25       # largest body shift from the feet's centre tried b
 lift_margin_m: 0.06          # before a lift the body shifts to the minimum margin plus this (predicted)
 leveller_gain: 0.7           # fraction of the body's height/tilt error corrected after each move
 belt_hold_gain: 5.0           # planted belts are held in place: speed command -= gain x creep (1/s)
-max_span_m: 1.2              # a front leg steps only as far as keeps the stance (front tip to rear tip) this short
+max_span_m: 1.3              # a front leg steps only as far as keeps the stance (front tip to rear tip) this short (tuned, see clearance_m)
 climb_posture_fl: [0.0, 2.0, -1.6, -0.4]  # the walking posture: tracks level, standing on their whole length
 track_pitch_rad: 0.0         # preferred tip-down pitch of a planted track while climbing
 min_foot_gap_m: 0.66         # a rear tip stays this far behind the front tip on its side
 foot_y_m: 0.249               # tips land this far from the centre line (outboard of the 0.249 m leg plane, clear of the joint-1 singularity)
 level_step_m: 0.10           # along one level a rear tip steps at most this far ahead of the other rear tip (they leapfrog)
 edge_clearance_m: 0.03       # a leg stepping onto a level first lifts its tip this far above that level (then swings at clearance_m above the terrain)
-max_side_shift_m: 0.05       # largest sideways body shift, tried only when forward/backward shifts cannot give a lift its margin
+max_side_shift_m: 0.08       # largest sideways body shift, tried only when forward/backward shifts cannot give a lift its margin (tuned, see clearance_m)
 min_supported_track_m: 0.15  # a planted track rests level on at least this much of its length (its forward part); the rest may overhang the edge it stepped past
 front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows)
-rear_first: false            # Phase 1: walk the rear legs up close before the front legs step up (true leaves the front legs too tucked to lift over the riser)
+rear_first: true             # Phase 1: walk the rear legs up close before the front legs step up (tuned, see clearance_m: with the rear legs back, a front lift over a riser above 1.3 h_t tilts the body onto the lifting leg)
 roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)
 slide_speed_m_s: 0.1          # peak belt speed of a rolling or sliding move (ASSUMPTION: half the rolling speed of roll.yaml; the legs follow the belts)
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
-# Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS, tuned on the 1 h_t climb, see
+# Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS, tuned in session 7 by tools/tune_climb.py, see
 # docs/results/README.md). The body stands body_ahead_m past the riser with the front tips
-# front_reach_m ahead of it, 2 cm lower than in Phase 2 (the rear legs reach farther), and the
+# front_reach_m ahead of it, lower than in Phase 2 (step_up.body_height_m: the rear legs reach farther), and the
 # first rear track lands nearer the centre line (foot_y_m) so the second has a triangle to lift over.
-step_up: {lift_margin_m: 0.02, max_side_shift_m: 0.07, min_supported_track_m: 0.15, foot_y_m: 0.20, body_height_m: 0.22, body_ahead_m: 0.12, front_reach_m: 0.40}
+step_up: {lift_margin_m: 0.0, max_side_shift_m: 0.12, min_supported_track_m: 0.15, foot_y_m: 0.23, body_height_m: 0.22, body_ahead_m: 0.16, front_reach_m: 0.35}

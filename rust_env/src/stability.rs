@@ -49,6 +49,10 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     norm(sub(a, b))
 }
 
+fn norm2(v: [f64; 2]) -> f64 {
+    v[0] * v[0] + v[1] * v[1]
+}
+
 /// z component of `(a - o) × (b - o)`: > 0 when `o → a → b` turns counter-clockwise.
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (u, v) = (sub(a, o), sub(b, o));
@@ -58,19 +62,27 @@ fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 /// True unless `o → a → b` is a strict counter-clockwise turn (collinear within a relative
 /// angle of about 1e-12 counts as not a turn).
 fn not_left_turn(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
-    cross(o, a, b) <= 1e-12 * norm(sub(a, o)) * norm(sub(b, o))
+    // c ≤ 1e-12·|a−o|·|b−o|, squared where both sides are positive: the planner asks this
+    // thousands of times a step, and `hypot` was its largest single cost (perf).
+    let c = cross(o, a, b);
+    c <= 0.0 || c * c <= 1e-24 * norm2(sub(a, o)) * norm2(sub(b, o))
+}
+
+/// The point of the closed segment `a`–`b` nearest `p`.
+fn nearest_on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    let ab = sub(b, a);
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    if len2 == 0.0 {
+        return a;
+    }
+    let ap = sub(p, a);
+    let t = ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0);
+    [a[0] + t * ab[0], a[1] + t * ab[1]]
 }
 
 /// Distance from `p` to the closed segment `a`–`b`.
 fn dist_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let ab = sub(b, a);
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    if len2 == 0.0 {
-        return dist(p, a);
-    }
-    let ap = sub(p, a);
-    let t = ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0);
-    dist(p, [a[0] + t * ab[0], a[1] + t * ab[1]])
+    dist(p, nearest_on_segment(p, a, b))
 }
 
 /// Convex hull of `points` by Andrew's monotone chain, counter-clockwise.
@@ -85,7 +97,8 @@ fn dist_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut pts: Vec<[f64; 2]> = Vec::with_capacity(points.len());
     for &p in points {
-        if p.iter().all(|c| c.is_finite()) && !pts.iter().any(|&q| dist(p, q) < POINT_TOLERANCE) {
+        let tol2 = POINT_TOLERANCE * POINT_TOLERANCE;
+        if p.iter().all(|c| c.is_finite()) && !pts.iter().any(|&q| norm2(sub(p, q)) < tol2) {
             pts.push(p);
         }
     }
@@ -146,14 +159,20 @@ impl SupportPolygon {
             2 => -dist_to_segment(com_xy, v[0], v[1]),
             n => {
                 let mut inside = true;
-                let mut d = f64::INFINITY;
+                // The nearest edge by squared distance, then one `hypot` for its distance.
+                let (mut d2, mut nearest) = (f64::INFINITY, v[0]);
                 for i in 0..n {
                     let (a, b) = (v[i], v[(i + 1) % n]);
                     if cross(a, b, com_xy) < 0.0 {
                         inside = false;
                     }
-                    d = d.min(dist_to_segment(com_xy, a, b));
+                    let q = nearest_on_segment(com_xy, a, b);
+                    let e2 = norm2(sub(com_xy, q));
+                    if e2 < d2 {
+                        (d2, nearest) = (e2, q);
+                    }
                 }
+                let d = dist(com_xy, nearest);
                 if inside {
                     d
                 } else {

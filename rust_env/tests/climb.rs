@@ -1,7 +1,7 @@
 //! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
-//! a 1 h_t step (and of a lower one) with a positive margin at every control step and no body
-//! contact; the refusal of lifts without margin. Rises above about 1.3 h_t do not yet succeed
-//! (see `rust_env/src/climb.rs`).
+//! a 1 h_t step (and of lower and higher ones) with a positive margin at every control step and
+//! no body contact; the refusal of lifts without margin. Rises of 2 h_t and above do not yet
+//! succeed (see `docs/results/README.md`).
 mod common;
 use common::*;
 use cricket_env::climb::{
@@ -109,6 +109,14 @@ fn the_gait_climbs_a_half_ht_step_with_the_same_code() {
 #[test]
 fn the_gait_climbs_a_1_3_ht_step() {
     assert_climbs(1.3);
+}
+
+/// 1.5 h_t climbs since session 7's tuning (`tools/tune_climb.py`): the rear legs walk up close
+/// before the front legs step up, with the body 3 cm higher. Before it, the first front lift
+/// tilted the body onto the lifting leg and was called off.
+#[test]
+fn the_gait_climbs_a_1_5_ht_step() {
+    assert_climbs(1.5);
 }
 
 /// The environments' domain randomisation draws friction within ±20 % and masses and motor
