@@ -5,7 +5,7 @@
 stride_m: 0.06               # how far a leg moves forward in one movement loop
 clearance_m: 0.05            # how high a leg lifts (the joints' compliance eats 2-4 cm of it). Tuned in session 7 with the body settings below (tools/tune_climb.py; docs/results/README.md)
 body_shift_m: 0.07           # forward/backward body shift before the front/rear legs move
-max_joint_acc_rad_s2: 3.0    # joint acceleration limit of every quintic move (held constant, as the paper). Tuned: 3.0 climbs 1 h_t in 68.5 s for 1028 J/m (2.0: 79.6 s, 1239 J/m) and succeeds at all 135 corners of the domain randomisation tried at 0.6-1 h_t (2.0: 133, 3.5: 129; docs/results/README.md)
+max_joint_acc_rad_s2: 3.0    # joint acceleration limit of every quintic move (held constant, as the paper). Tuned in session 5 (with that session's other values): 3.0 climbed 1 h_t in 68.5 s for 1028 J/m (2.0: 79.6 s, 1239 J/m) and succeeded at all 135 corners of the domain randomisation tried at 0.6-1 h_t (2.0: 133, 3.5: 129); kept in session 7's search
 min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin is at least this
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)

@@ -53,11 +53,14 @@
 //! up to 4 cm lower than the three raised tracks set it, and a step-up given up after the
 //! body shift is planned again.
 //!
-//! STATUS: the whole climb of one step works from 0.5 to 1.3 h_t (1 h_t: 68.5 s, a margin
-//! of at least 0.014 m at every control step, no body contact), also with friction scaled by
-//! 0.8-1.2 and masses and motor constants by 0.9-1.1 (the environments' domain
-//! randomisation). From about 1.4 h_t up a lifted front track stays on the ground (the body
-//! tilts onto it) in Phase 1 even after a call-off, so 2, 3 and 4 h_t are not climbed yet.
+//! STATUS: the whole climb of one step works from 0.5 to 1.5 h_t (1 h_t: 73.5 s, a margin
+//! of at least 0.015 m at every control step, no body contact), with the parameters that
+//! `tools/tune_climb.py` found in session 7 (rear legs walked up first, body 0.27 m high). Under
+//! the environments' domain randomisation (friction 0.8-1.2, masses and motor constants
+//! 0.9-1.1) 30 of 30 random robots climb 1 h_t, and 39 of the 45 corners of 0.6-1 h_t (the
+//! heavy ones fail most; docs/results/README.md). From 1.6 h_t up the front legs find no
+//! foothold on the tread reachable from a body position with the lift margin (Phase 1), so 2,
+//! 3 and 4 h_t are not climbed yet.
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
