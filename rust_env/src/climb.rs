@@ -333,19 +333,8 @@ impl<'a> Climber<'a> {
         self.leg_pose(leg, foot, body, seed, true)
     }
 
-    /// Whether [`Climber::leg_ik_from`] finds a pose, without building its error message (the
+    /// [`Climber::leg_ik_from`]; with `explain` false a failure's error says only that (the
     /// planner's searches try many poses that fail and only ask whether one does).
-    fn leg_reaches(
-        &self,
-        leg: usize,
-        foot: &Vector3<f64>,
-        body: &Vector3<f64>,
-        seed: &[f64; 4],
-    ) -> Option<[f64; 4]> {
-        self.leg_pose(leg, foot, body, seed, false).ok()
-    }
-
-    /// [`Climber::leg_ik_from`]; with `explain` false a failure's error says only that.
     fn leg_pose(
         &self,
         leg: usize,
@@ -462,8 +451,8 @@ impl<'a> Climber<'a> {
     /// is `Ok`), without building error messages.
     fn all_reach(&self, feet: &[Vector3<f64>; 4], body: &Vector3<f64>) -> bool {
         (0..4).all(|leg| {
-            self.leg_reaches(leg, &feet[leg], body, &self.leg_targets(leg))
-                .is_some()
+            self.leg_pose(leg, &feet[leg], body, &self.leg_targets(leg), false)
+                .is_ok()
         })
     }
 
@@ -708,17 +697,28 @@ impl<'a> Climber<'a> {
 
     /// Whether every move of a swing reaches from `body`.
     fn swing_reaches(&self, leg: usize, x: f64, h: f64, body: &Vector3<f64>) -> bool {
+        self.swing_poses(leg, x, h, body, false).is_ok()
+    }
+
+    /// Walk the swing's waypoints from `body`, each pose seeded by the one before; on the
+    /// first that no pose reaches, its index, the waypoint and why (with `explain`, else an
+    /// unexplained error, see [`Climber::leg_pose`]).
+    fn swing_poses(
+        &self,
+        leg: usize,
+        x: f64,
+        h: f64,
+        body: &Vector3<f64>,
+        explain: bool,
+    ) -> std::result::Result<(), (usize, Vector3<f64>, Error)> {
         let mut q = self.leg_targets(leg);
-        for (i, p) in self.swing_path(leg, x, h).iter().enumerate() {
+        for (i, p) in self.swing_path(leg, x, h).into_iter().enumerate() {
             self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
-            let r = self.leg_reaches(leg, p, body, &q);
+            let r = self.leg_pose(leg, &p, body, &q, explain);
             self.lift_leg.set(None);
-            match r {
-                Some(next) => q = next,
-                None => return false,
-            }
+            q = r.map_err(|e| (i, p, e))?;
         }
-        true
+        Ok(())
     }
 
     /// Body positions from which the other legs hold and lifting `leg` keeps a predicted
@@ -816,26 +816,15 @@ impl<'a> Climber<'a> {
             }
             if std::env::var_os("CRICKET_CLIMB_DEBUG").is_some() && h > cur_level + 0.01 {
                 for b in &bodies {
-                    let mut q = self.leg_targets(leg);
-                    for (i, p) in self.swing_path(leg, x, h).iter().enumerate() {
-                        self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
-                        let r = self.leg_ik_from(leg, p, b, &q);
-                        self.lift_leg.set(None);
-                        match r {
-                            Ok(n) => q = n,
-                            Err(e) => {
-                                eprintln!(
-                                    "      x {x:.3} body {:.3}: waypoint {i} ({:.3},{:.3}): {e}",
-                                    b.x, p.x, p.z
-                                );
-                                break;
-                            }
-                        }
+                    if let Err((i, p, e)) = self.swing_poses(leg, x, h, b, true) {
+                        eprintln!(
+                            "      x {x:.3} body {:.3}: waypoint {i} ({:.3},{:.3}): {e}",
+                            b.x, p.x, p.z
+                        );
                     }
                 }
             }
         }
-        let bodies = vec![(); n_bodies];
         let why = if n_bodies == 0 {
             format!(
                 "refusing to lift leg {}: no body shift within {:.3} m (sideways {:.3} m) gives \
@@ -856,7 +845,7 @@ impl<'a> Climber<'a> {
             eprintln!(
                 "    leg {leg}: no step in [{lo:.3}, {hi:.3}] ({} footholds, {} body positions)",
                 xs.len(),
-                bodies.len()
+                n_bodies
             );
         }
         None

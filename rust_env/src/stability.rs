@@ -71,7 +71,7 @@ fn not_left_turn(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
 /// The point of the closed segment `a`–`b` nearest `p`.
 fn nearest_on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     let ab = sub(b, a);
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let len2 = norm2(ab);
     if len2 == 0.0 {
         return a;
     }
@@ -96,8 +96,8 @@ fn dist_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 // algorithm is short.
 pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut pts: Vec<[f64; 2]> = Vec::with_capacity(points.len());
+    let tol2 = POINT_TOLERANCE * POINT_TOLERANCE;
     for &p in points {
-        let tol2 = POINT_TOLERANCE * POINT_TOLERANCE;
         if p.iter().all(|c| c.is_finite()) && !pts.iter().any(|&q| norm2(sub(p, q)) < tol2) {
             pts.push(p);
         }
