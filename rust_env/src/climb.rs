@@ -79,8 +79,10 @@ use crate::terrain::{StairsSpec, TerrainKind};
 const BODY_HALF: [f64; 3] = [0.185, 0.1425, 0.075];
 /// Offsets from the preferred track pitch tried, in order, when it cannot reach (rad).
 const PITCH_OFFSETS: [f64; 11] = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.45, 0.45, -0.6, 0.6];
-/// Track pitches (rad, tip up) tried in order for a front leg's lift-off pose.
-const LIFT_PITCHES: [f64; 1] = [0.0];
+/// Track pitches (rad, tip up) tried in order for a front leg's lift-off pose: level first;
+/// tipped up, a track lifted above its shoulder (a rise of 2 h_t and more) keeps its wrist
+/// inside the leg's reach.
+const LIFT_PITCHES: [f64; 6] = [0.0, 0.25, 0.5, 0.75, 1.0, 1.25];
 /// Smallest knee bend accepted from the inverse kinematics (rad): keeps away from the
 /// stretched-leg singularity, where the joints cannot hold the body.
 const MIN_KNEE_RAD: f64 = 0.12;
@@ -93,6 +95,9 @@ const COM_SHARE: f64 = 0.7;
 const LEG_SHARE: f64 = 0.12;
 /// Longest forward move of a swinging tip in one joint-space move (m).
 const SWING_STEP_M: f64 = 0.05;
+/// Highest lift of a front tip in one joint-space move (m): a joint-space move from the
+/// ground to high above it sweeps the tip forward into the riser, where it catches.
+const LIFT_STEP_M: f64 = 0.2;
 /// Plans a rear leg's step-up tries before Phase 3 gives up.
 const STEP_UP_ATTEMPTS: usize = 3;
 /// A front leg's swing is called off when, at the top of its rise, the tip is this much lower
@@ -683,16 +688,22 @@ impl<'a> Climber<'a> {
         ]
     }
 
-    /// The swing's targets in order: lift, rise, the forward move in steps of at most
-    /// `SWING_STEP_M` (joint-space moves between far-apart poses sag and can catch an edge),
-    /// down.
-    fn swing_path(&self, leg: usize, x: f64, h: f64) -> Vec<Vector3<f64>> {
+    /// The swing's targets in order: lift (in equal parts of at most `LIFT_STEP_M`), rise,
+    /// the forward move in steps of at most `SWING_STEP_M` (joint-space moves between
+    /// far-apart poses sag and can catch an edge), down; and the index of the rise (the
+    /// waypoints before it are the lift's).
+    fn swing_path(&self, leg: usize, x: f64, h: f64) -> (Vec<Vector3<f64>>, usize) {
         let [lift, rise, air, touch] = self.swing_points(leg, x, h);
+        let z0 = self.feet[leg].z;
+        let m = ((lift.z - z0) / LIFT_STEP_M).ceil().max(1.0) as usize;
+        let mut path: Vec<Vector3<f64>> = (1..m)
+            .map(|k| Vector3::new(lift.x, lift.y, z0 + (lift.z - z0) * (k as f64 / m as f64)))
+            .collect();
+        path.extend([lift, rise]);
         let n = ((air - rise).norm() / SWING_STEP_M).ceil().max(1.0) as usize;
-        let mut path = vec![lift, rise];
         path.extend((1..=n).map(|k| rise + (air - rise) * (k as f64 / n as f64)));
         path.push(touch);
-        path
+        (path, m)
     }
 
     /// Whether every move of a swing reaches from `body`.
@@ -712,8 +723,10 @@ impl<'a> Climber<'a> {
         explain: bool,
     ) -> std::result::Result<(), (usize, Vector3<f64>, Error)> {
         let mut q = self.leg_targets(leg);
-        for (i, p) in self.swing_path(leg, x, h).into_iter().enumerate() {
-            self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
+        let (path, rise) = self.swing_path(leg, x, h);
+        for (i, p) in path.into_iter().enumerate() {
+            self.lift_leg
+                .set((i < rise && is_front(leg)).then_some(leg));
             let r = self.leg_pose(leg, &p, body, &q, explain);
             self.lift_leg.set(None);
             q = r.map_err(|e| (i, p, e))?;
@@ -908,18 +921,29 @@ impl<'a> Climber<'a> {
         if !self.swing_reaches(leg, x1, h, &self.body) || !self.all_reach(&self.feet, &self.body) {
             return Ok(false);
         }
-        let path = self.swing_path(leg, x1, h);
+        let (path, rise) = self.swing_path(leg, x1, h);
         let last = path.len() - 1;
         let mut feet = self.feet;
         let before = self.r.targets;
+        // How far the air waypoints are aimed above the path to make up for the sag of a
+        // front leg reaching up (see LIFT_LAG_M); zero unless a lift fell short.
+        let mut sag = 0.0;
         for (i, p) in path.into_iter().enumerate() {
             feet[leg] = p;
-            self.lift_leg.set((i == 0 && is_front(leg)).then_some(leg));
-            let q = self.all_targets(&feet, &self.body);
+            self.lift_leg
+                .set((i < rise && is_front(leg)).then_some(leg));
+            let q = if sag > 0.0 && i < last {
+                let mut raised = feet;
+                raised[leg].z += sag;
+                self.all_targets(&raised, &self.body)
+                    .or_else(|_| self.all_targets(&feet, &self.body))
+            } else {
+                self.all_targets(&feet, &self.body)
+            };
             self.lift_leg.set(None);
             let q = q?;
             // Settle only where the leg stops: lifted, risen, over its foothold, down.
-            let settle = if i <= 1 || i + 2 > last {
+            let settle = if i <= rise || i + 2 > last {
                 self.p.settle_s
             } else {
                 0.0
@@ -929,7 +953,24 @@ impl<'a> Climber<'a> {
                 let z = c.tip_now(leg).z;
                 p.z - z > LIFT_LAG_M || (h > c.level_of(leg) + 0.01 && z < h + c.track_r)
             };
-            if i == 1 && is_front(leg) && low(self) {
+            if i == rise && is_front(leg) && low(self) {
+                // The joints' compliance lets a leg reaching high sag by more than the lift
+                // clears: aim the rest of the swing higher by the shortfall and rise again.
+                let short = p.z - self.tip_now(leg).z;
+                let mut raised = feet;
+                raised[leg].z += short;
+                if let Ok(q) = self.all_targets(&raised, &self.body) {
+                    self.r.move_joints(&q, self.p.settle_s)?;
+                    sag = short;
+                    if self.verbose {
+                        eprintln!(
+                            "      lift of {name} {short:.3} m short: aimed higher, now {:.3} m",
+                            p.z - self.tip_now(leg).z
+                        );
+                    }
+                }
+            }
+            if i == rise && is_front(leg) && low(self) {
                 // Put the track back where it was and let the caller plan again.
                 if self.verbose {
                     eprintln!(
