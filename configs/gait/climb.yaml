@@ -10,7 +10,7 @@ min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin 
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)
 # Climbing (the phases of Fig. 4). ASSUMPTIONS as above: the paper gives no numbers.
-body_height_m: 0.27          # body-centre height above the mean support level: room for a front leg to fold over a riser (0.24 until session 7: tuned, see clearance_m)
+body_height_m: 0.27          # body-centre height above the mean support level: room for a front leg to fold over a riser (0.24 until session 7: tuned, see clearance_m; 0.28 climbed as well in session 8 but lost more of the domain-randomisation corners)
 body_clearance_m: 0.04       # gap kept between the body's underside and the terrain below it
 edge_margin_m: 0.0           # a planted track keeps this far (beyond its capsule radius) from the far edge of its level
 max_step_m: 0.45             # longest forward move of a leg in one loop (onto a step)
@@ -33,8 +33,12 @@ rear_first: true             # Phase 1: walk the rear legs up close before the f
 roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)
 slide_speed_m_s: 0.1          # peak belt speed of a rolling or sliding move (ASSUMPTION: half the rolling speed of roll.yaml; the legs follow the belts)
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
-# Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS, tuned in session 7 by tools/tune_climb.py, see
-# docs/results/README.md). The body stands body_ahead_m past the riser with the front tips
-# front_reach_m ahead of it, lower than in Phase 2 (step_up.body_height_m: the rear legs reach farther), and the
-# first rear track lands nearer the centre line (foot_y_m) so the second has a triangle to lift over.
-step_up: {lift_margin_m: 0.0, max_side_shift_m: 0.12, min_supported_track_m: 0.15, foot_y_m: 0.23, body_height_m: 0.22, body_ahead_m: 0.16, front_reach_m: 0.35}
+# Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS). The body stands body_ahead_m past the
+# riser with the front tips front_reach_m ahead of it, at step_up.body_height_m over its supports, and the
+# first rear track lands foot_y_m from the centre line. Tuned in session 8 (docs/results/README.md): a
+# random search of these six values (120 samples, nominal robot, 1-2.5 h_t), then a coordinate search from
+# its best scored on nominal climbs at 1-2 h_t and randomised robots at 1 and 2 h_t; a second coordinate
+# search over five Phase 1 values changed none of them but body_height_m (0.28 scored higher on 16 robots,
+# lost on the 45 corners, not kept). Session 7's step-up (lift margin 0, side shift 0.12, foot_y 0.23, body
+# 0.22, ahead 0.16, reach 0.35) could not reach the ground with the rear legs from over a 2 h_t riser.
+step_up: {lift_margin_m: 0.01, max_side_shift_m: 0.15, min_supported_track_m: 0.15, foot_y_m: 0.25, body_height_m: 0.28, body_ahead_m: 0.14, front_reach_m: 0.28}

@@ -47,20 +47,26 @@
 //!
 //! Lifts that fail are recovered, not carried through: a front lift whose track has not left
 //! the ground at the top of its rise (`LIFT_LAG_M`; the body slipped onto it, or it drags on
-//! the riser) is called off, the track put back, and the next lift of that leg tries the
-//! sideways body shift first. In Phase 3 the centre line is re-taken from the tracks after
-//! the roll (which drifts sideways), a rear leg whose track is still below may plan the body
-//! up to 4 cm lower than the three raised tracks set it, and a step-up given up after the
-//! body shift is planned again.
+//! the riser) is first aimed higher by its shortfall (the joints' compliance sags a leg
+//! reaching high), and if still short called off, the track put back, and the next lift of
+//! that leg tries the sideways body shift first. A front track lifting over a high riser
+//! tips up about its wrist when level it cannot reach (`LIFT_PITCHES`), and a lift higher
+//! than `LIFT_STEP_M` goes up in parts (one joint-space move would sweep the tip into the
+//! riser). In Phase 3 the centre line is re-taken from the tracks after the roll (which
+//! drifts sideways), a rear leg whose track is still below may plan the body up to 4 cm
+//! lower than the three raised tracks set it, and a step-up given up after the body shift
+//! is planned again; a rear lift onto the step whose track stays pinned while the body slides
+//! back (`REAR_LIFT_MIN_M`) is called off too, and planned again with the body lowest first.
 //!
-//! STATUS: the whole climb of one step works from 0.5 to 1.5 h_t (1 h_t: 73.5 s, a margin
-//! of at least 0.015 m at every control step, no body contact), with the parameters that
-//! `tools/tune_climb.py` found in session 7 (rear legs walked up first, body 0.27 m high). Under
-//! the environments' domain randomisation (friction 0.8-1.2, masses and motor constants
-//! 0.9-1.1) 30 of 30 random robots climb 1 h_t, and 39 of the 45 corners of 0.6-1 h_t (the
-//! heavy ones fail most; docs/results/README.md). From 1.6 h_t up the front legs find no
-//! foothold on the tread reachable from a body position with the lift margin (Phase 1), so 2,
-//! 3 and 4 h_t are not climbed yet.
+//! STATUS: the whole climb of one step works from 0.5 to 2 h_t (1 h_t: 73.0 s, 2 h_t:
+//! 77.9 s; at 1 and 2 h_t a margin of at least 0.014 m at every control step and no body
+//! contact; at 1.4 h_t the margin dips to -0.015 m once), with session 8's step-up values
+//! (`configs/gait/climb.yaml`). Under the environments' domain randomisation (friction
+//! 0.8-1.2, masses and motor constants 0.9-1.1) 29 of 30 random robots climb 1 h_t, 29 of 30
+//! 1.5 h_t and 26 of 30 2 h_t, and 42 of the 45 corners of 0.6-1 h_t (docs/results/README.md).
+//! From 2.1 h_t up the climb fails: at 3 and 4 h_t in Phase 1, where a level body over the
+//! riser stands too high for the rear legs to reach the ground (a pitched body would be
+//! needed), at 2.1-2.5 h_t in Phase 3. Staircases of two steps stall on the second step.
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
@@ -106,6 +112,13 @@ const STEP_UP_ATTEMPTS: usize = 3;
 /// The joints' compliance alone leaves 3-6 cm (measured on the 1 h_t climb), a failed lift
 /// 10 cm or more.
 const LIFT_LAG_M: f64 = 0.08;
+/// A rear leg's lift onto the step (Phase 3) is called off when by the end of the lift its tip
+/// has risen less than this (m; successful lifts rise 8-13 cm) and the body has slid back by
+/// more than `REAR_SLIP_M`: the track is pinned, and carrying on drags the robot backward off
+/// the tread (measured: 25 cm on a light, low-friction robot at 1 h_t).
+const REAR_LIFT_MIN_M: f64 = 0.03;
+/// See `REAR_LIFT_MIN_M` (m).
+const REAR_SLIP_M: f64 = 0.02;
 /// Largest change of a joint angle in one move (rad): keeps the IK on the seed's branch.
 const MAX_JOINT_JUMP_RAD: f64 = 1.6;
 /// Largest change of a joint angle in one move of a leg in the air (rad).
@@ -764,7 +777,14 @@ impl<'a> Climber<'a> {
         } else {
             self.body_drops()
         };
-        'search: for &drop in drops {
+        // After a called-off rear lift (a pinned track, the leg stretched), the lowest body
+        // is tried first.
+        let drops: Vec<f64> = if self.lift_failed[leg] && !is_front(leg) {
+            drops.iter().rev().copied().collect()
+        } else {
+            drops.to_vec()
+        };
+        'search: for &drop in &drops {
             for dy in order {
                 for &dx in &dxs {
                     let x = x0 + dx;
@@ -925,6 +945,8 @@ impl<'a> Climber<'a> {
         let last = path.len() - 1;
         let mut feet = self.feet;
         let before = self.r.targets;
+        let start_z = self.tip_now(leg).z;
+        let start_x = self.r.sim.state().body_pos[0];
         // How far the air waypoints are aimed above the path to make up for the sag of a
         // front leg reaching up (see LIFT_LAG_M); zero unless a lift fell short.
         let mut sag = 0.0;
@@ -970,7 +992,15 @@ impl<'a> Climber<'a> {
                     }
                 }
             }
-            if i == rise && is_front(leg) && low(self) {
+            // A rear track that has not left the ground at the end of its lift is pinned (the
+            // leg stretched back, or the body's weight on it): carrying on drags the robot
+            // backward off the tread.
+            let stuck = !is_front(leg)
+                && self.stepping_up()
+                && i == 0
+                && self.tip_now(leg).z < start_z + REAR_LIFT_MIN_M
+                && self.r.sim.state().body_pos[0] < start_x - REAR_SLIP_M;
+            if stuck || (i == rise && is_front(leg) && low(self)) {
                 // Put the track back where it was and let the caller plan again.
                 if self.verbose {
                     eprintln!(

@@ -1,8 +1,7 @@
 //! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
 //! a 1 h_t step (and of lower and higher ones) with a positive margin at every control step and
-//! no body contact; the refusal of lifts without margin. Rises of 2 h_t and above do not yet
-//! succeed: at 2 h_t the climb gets as far as the rear legs' step-up (see
-//! `docs/results/README.md`).
+//! no body contact; the refusal of lifts without margin. Rises above 2 h_t do not yet succeed
+//! (see `docs/results/README.md`).
 mod common;
 use common::*;
 use cricket_env::climb::{
@@ -121,38 +120,18 @@ fn the_gait_climbs_a_1_5_ht_step() {
 }
 
 /// 1.6 h_t climbs since session 8: a front track lifting high tips up about its wrist, lifts
-/// in parts of at most 0.2 m, and is aimed higher by what the joints' compliance lost.
+/// in parts of at most 0.2 m, and is aimed higher by what the joints' compliance lost (with
+/// session 7's gait values, too).
 #[test]
 fn the_gait_climbs_a_1_6_ht_step() {
     assert_climbs(1.6);
 }
 
-/// At 2 h_t the front legs lift over the riser (the track tipped up, in two parts) and the
-/// robot rolls on to the rear legs' step-up, with a positive margin and no body contact on
-/// the way; the step-up itself is refused (no body position gives the last rear leg its
-/// margin), so the climb fails there, with the reason.
+/// 2 h_t climbs since session 8: the front tracks lift over the riser tipped up (in two parts),
+/// and the rear legs step up from a stance retuned for it (`step_up` in `configs/gait/climb.yaml`).
 #[test]
-fn at_2_ht_the_front_legs_get_onto_the_tread_and_the_robot_rolls_to_the_step_up() {
-    let mut sim = step_sim(2.0);
-    let rep = run_climb(&mut sim, &gait(), 20).unwrap();
-    assert!(
-        rep.phase_time_s[0] > 5.0 && rep.phase_time_s[1] > 5.0,
-        "phases 1 and 2 not both reached: {:?} ({:?})",
-        rep.phase_time_s,
-        rep.failure
-    );
-    assert_safe(&rep);
-    let h = contact_heights(&sim);
-    for (leg, name) in [(0, "fl"), (1, "fr")] {
-        assert!(
-            !h[leg].is_empty() && h[leg].iter().all(|&z| z > 0.19),
-            "{name} is not on the tread: contact heights {:?}",
-            h[leg]
-        );
-    }
-    if !rep.success {
-        assert!(rep.failure.is_some(), "a failed climb names its reason");
-    }
+fn the_gait_climbs_a_2_ht_step() {
+    assert_climbs(2.0);
 }
 
 /// The environments' domain randomisation draws friction within ±20 % and masses and motor
