@@ -235,7 +235,8 @@ def test_the_fig7_rule_starts_every_episode_afresh() -> None:
     """One rule object over several episodes (as the bench uses it): the same course gives
     the same episode the second time."""
     rule = fig7_rule()
-    # The bench's first course: the rule switches to walking on it.
-    a, b = run_episodes("cricket_gym/CricketModeSwitch-v0", rule, [10000, 10000], name="rule")
+    # The bench's second course: the rule switches to walking on it (on the first it rolls
+    # into a block and ends on body contact before any switch).
+    a, b = run_episodes("cricket_gym/CricketModeSwitch-v0", rule, [10001, 10001], name="rule")
     assert a.switches >= 1
     assert (a.switches, a.energy_j, a.steps) == (b.switches, b.energy_j, b.steps)

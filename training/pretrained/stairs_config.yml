@@ -1,7 +1,7 @@
 env_id: cricket_gym/CricketStairs-v0
 seed: 0
 command: .venv/bin/cricket-gym train --env cricket_gym/CricketStairs-v0 --seed 0 --run-dir
-  runs/s7-st --no-progress
+  runs/s8-st --no-progress
 hyperparameters:
   cricket_gym/CricketStairs-v0:
     n_envs: 2
@@ -28,7 +28,7 @@ hyperparameters:
       env_kwargs:
         rise:
         - 0.6
-        - 1.0
+        - 1.4
         domain_randomization: true
       eval_freq: 25000
       n_eval_episodes: 3
