@@ -14,6 +14,12 @@ How session 7 chose the values in `configs/gait/climb.yaml` (docs/results/README
 With ``--around '{"body_height_m": 0.28, ...}'`` step 1 instead tries every one-parameter change
 of that configuration (the neighbours of a finalist), and step 2 takes the best of them.
 
+With ``--hill '{...}'`` (how session 8 tuned ``step_up``) a coordinate search runs from that
+configuration instead: every one-parameter change is climbed, a change that raises the score is
+kept, and the search repeats until none does. The score is 2 × the clean nominal climbs of
+``--rises``, plus the clean climbs of ``--dr`` randomised robots at 1 h_t, plus half of theirs at
+2 h_t; a climb is clean if it succeeds with a margin above 0.003 m and no body contact.
+
 Each climb is `cargo run --release --example climb` on a copy of `configs/` in a temporary
 folder (``CRICKET_CONFIG_DIR``), two at a time. Results go to ``--out`` as JSON lines.
 
@@ -49,15 +55,20 @@ SPACE: dict[str, list] = {
     "lift_margin_m": [0.03, 0.06],
     "min_foot_gap_m": [0.6, 0.66, 0.72],
     "max_span_m": [1.1, 1.2, 1.3],
-    "step_up.body_height_m": [0.20, 0.22, 0.25],
-    "step_up.lift_margin_m": [0.0, 0.02],
-    "step_up.max_side_shift_m": [0.07, 0.12],
-    "step_up.body_ahead_m": [0.08, 0.12, 0.16],
-    "step_up.front_reach_m": [0.35, 0.40, 0.45],
-    "step_up.foot_y_m": [0.18, 0.20, 0.23],
+    "step_up.body_height_m": [0.20, 0.22, 0.24, 0.25, 0.26, 0.27, 0.28, 0.29],
+    "step_up.lift_margin_m": [0.0, 0.005, 0.01, 0.015, 0.02],
+    "step_up.max_side_shift_m": [0.07, 0.10, 0.12, 0.15, 0.18],
+    "step_up.body_ahead_m": [0.08, 0.10, 0.12, 0.14, 0.16, 0.18, 0.20],
+    "step_up.front_reach_m": [0.26, 0.28, 0.30, 0.33, 0.35, 0.38, 0.40, 0.45],
+    "step_up.foot_y_m": [0.18, 0.20, 0.21, 0.23, 0.25, 0.27],
 }
+# (session 7's two rounds used the step_up values 0.20-0.25, 0-0.02, 0.07-0.12, 0.08-0.16,
+# 0.35-0.45 and 0.18-0.23; session 8's search added the rest.)
 
-LINE = re.compile(r"rise ([\d.]+): success (\w+) .*? t ([\d.]+)s E [\d.]+ J E/m ([\d.]+)")
+LINE = re.compile(
+    r"rise ([\d.]+): success (\w+) .*? t ([\d.]+)s E [\d.]+ J E/m ([\d.]+) margin (-?[\d.]+)"
+    r" bodyc (\d+)"
+)
 
 
 def write_config(changes: dict, folder: Path) -> None:
@@ -75,7 +86,8 @@ def write_config(changes: dict, folder: Path) -> None:
 
 def climb(folder: Path, rises: list[float], scales=(1.0, 1.0, 1.0)) -> list[dict]:
     """Climb each rise once with the configs in `folder` and robot scales (mass, friction,
-    motor); one dict per rise: rise_ht, success, time_s, energy_per_m."""
+    motor); one dict per rise: rise_ht, success, time_s, energy_per_m, clean (success with a
+    margin above 0.003 m and no body contact)."""
     env = dict(
         os.environ,
         CRICKET_CONFIG_DIR=str(folder),
@@ -90,9 +102,48 @@ def climb(folder: Path, rises: list[float], scales=(1.0, 1.0, 1.0)) -> list[dict
             "success": m[2] == "true",
             "time_s": float(m[3]),
             "energy_per_m": float(m[4]),
+            "clean": m[2] == "true" and float(m[5]) > 0.003 and m[6] == "0",
         }
         for m in LINE.finditer(out)
     ]
+
+
+def hill(start: dict, rises: list[float], robots: list, pool, out, tmp: Path) -> dict:
+    """The ``--hill`` coordinate search from `start` (see the module doc); the best found."""
+    n = [0]
+
+    def score(config: dict) -> tuple[float, tuple]:
+        n[0] += 1
+        folder = tmp / f"h{n[0]}"
+        write_config(config, folder)
+        jobs = [(None, rises)] + [(r, [1.0, 2.0]) for r in robots]
+        runs = list(pool.map(lambda j: climb(folder, j[1], j[0] or (1.0, 1.0, 1.0)), jobs))
+        nom = sum(r["clean"] for r in runs[0])
+        at = {
+            h: sum(r["clean"] for rr in runs[1:] for r in rr if r["rise_ht"] == h) for h in (1, 2)
+        }
+        return 2 * nom + at[1] + 0.5 * at[2], (nom, at[1], at[2])
+
+    best, parts = score(start)
+    print(f"start {best} (nominal, at 1 h_t, at 2 h_t: {parts}) {start}", flush=True)
+    seen = {json.dumps(start, sort_keys=True)}
+    improved = True
+    while improved:
+        improved = False
+        for k, values in SPACE.items():
+            for v in values:
+                config = {**start, k: v}
+                key = json.dumps(config, sort_keys=True)
+                if key in seen:
+                    continue
+                seen.add(key)
+                s, parts = score(config)
+                out.write(json.dumps({"config": config, "score": s, "parts": parts}) + "\n")
+                print(f"{s:5.1f} {parts} {k}={v}", flush=True)
+                if s > best:
+                    best, start, improved = s, config, True
+                    print(f"best {best}: {start}", flush=True)
+    return start
 
 
 def main() -> None:
@@ -104,14 +155,26 @@ def main() -> None:
     parser.add_argument("--dr", type=int, default=20, help="randomised robots per finalist")
     parser.add_argument("--out", type=Path, default=Path("tune_climb.jsonl"))
     parser.add_argument("--around", type=json.loads, help="a configuration (JSON mapping)")
+    parser.add_argument("--hill", type=json.loads, help="a configuration (JSON mapping)")
     args = parser.parse_args()
     if not CLIMB.exists():
         parser.error(f"{CLIMB} is missing: run `cargo build --release --example climb` first")
     rng = random.Random(args.seed)
-    if args.around is not None:
-        unknown = sorted(set(args.around) - set(SPACE))
+    for name, given in (("--around", args.around), ("--hill", args.hill)):
+        unknown = sorted(set(given or {}) - set(SPACE))
         if unknown:
-            parser.error(f"--around: unknown parameters {unknown}; expected some of {list(SPACE)}")
+            parser.error(f"{name}: unknown parameters {unknown}; expected some of {list(SPACE)}")
+    if args.hill is not None:
+        robots = [
+            (rng.uniform(0.9, 1.1), rng.uniform(0.8, 1.2), rng.uniform(0.9, 1.1))
+            for _ in range(args.dr)
+        ]
+        tmp = Path(tempfile.mkdtemp(prefix="tune_climb_"))
+        with ThreadPoolExecutor(2) as pool, args.out.open("w") as out:
+            print("final:", hill(args.hill, args.rises, robots, pool, out, tmp))
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
+    if args.around is not None:
         configs = [dict(args.around)] + [
             {**args.around, k: v}
             for k, values in SPACE.items()
