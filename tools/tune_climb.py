@@ -108,6 +108,12 @@ def climb(folder: Path, rises: list[float], scales=(1.0, 1.0, 1.0)) -> list[dict
     ]
 
 
+def draw_robots(rng: random.Random, n: int) -> list[tuple[float, float, float]]:
+    """`n` robots' (mass, friction, motor) scales, drawn as the environments' domain
+    randomisation draws them (masses and motor constants within ±10 %, friction within ±20 %)."""
+    return [(rng.uniform(0.9, 1.1), rng.uniform(0.8, 1.2), rng.uniform(0.9, 1.1)) for _ in range(n)]
+
+
 def hill(start: dict, rises: list[float], robots: list, pool, out, tmp: Path) -> dict:
     """The ``--hill`` coordinate search from `start` (see the module doc); the best found."""
     n = [0]
@@ -165,10 +171,7 @@ def main() -> None:
         if unknown:
             parser.error(f"{name}: unknown parameters {unknown}; expected some of {list(SPACE)}")
     if args.hill is not None:
-        robots = [
-            (rng.uniform(0.9, 1.1), rng.uniform(0.8, 1.2), rng.uniform(0.9, 1.1))
-            for _ in range(args.dr)
-        ]
+        robots = draw_robots(rng, args.dr)
         tmp = Path(tempfile.mkdtemp(prefix="tune_climb_"))
         with ThreadPoolExecutor(2) as pool, args.out.open("w") as out:
             print("final:", hill(args.hill, args.rises, robots, pool, out, tmp))
@@ -202,10 +205,7 @@ def main() -> None:
             at_1 = [r["energy_per_m"] for r in ok if r["rise_ht"] == 1.0]
             return (-len(ok), at_1[0] if at_1 else float("inf"))
 
-        robots = [
-            (rng.uniform(0.9, 1.1), rng.uniform(0.8, 1.2), rng.uniform(0.9, 1.1))
-            for _ in range(args.dr)
-        ]
+        robots = draw_robots(rng, args.dr)
         for k, row in enumerate(sorted(rows, key=score)[: args.top]):
             folder = tmp / f"top{k}"
             write_config(row["config"], folder)

@@ -487,6 +487,19 @@ impl<'a> Climber<'a> {
         Ok(q)
     }
 
+    /// [`Climber::all_targets`] from the present body with `leg`'s foot in `feet` raised by
+    /// `dz` (a swing aimed above its path, see [`Climber::step_to`]).
+    fn raised_targets(
+        &self,
+        feet: &[Vector3<f64>; 4],
+        leg: usize,
+        dz: f64,
+    ) -> Result<[f64; N_JOINTS]> {
+        let mut raised = *feet;
+        raised[leg].z += dz;
+        self.all_targets(&raised, &self.body)
+    }
+
     /// Correct part of the body's height, roll and pitch error, and re-anchor the plan to
     /// where the tracks and the body really are in the plane (planted tracks creep and the
     /// compliant legs let the body drift; planning from the old positions would compound it).
@@ -955,9 +968,7 @@ impl<'a> Climber<'a> {
             self.lift_leg
                 .set((i < rise && is_front(leg)).then_some(leg));
             let q = if sag > 0.0 && i < last {
-                let mut raised = feet;
-                raised[leg].z += sag;
-                self.all_targets(&raised, &self.body)
+                self.raised_targets(&feet, leg, sag)
                     .or_else(|_| self.all_targets(&feet, &self.body))
             } else {
                 self.all_targets(&feet, &self.body)
@@ -979,9 +990,7 @@ impl<'a> Climber<'a> {
                 // The joints' compliance lets a leg reaching high sag by more than the lift
                 // clears: aim the rest of the swing higher by the shortfall and rise again.
                 let short = p.z - self.tip_now(leg).z;
-                let mut raised = feet;
-                raised[leg].z += short;
-                if let Ok(q) = self.all_targets(&raised, &self.body) {
+                if let Ok(q) = self.raised_targets(&feet, leg, short) {
                     self.r.move_joints(&q, self.p.settle_s)?;
                     sag = short;
                     if self.verbose {
