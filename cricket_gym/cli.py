@@ -79,7 +79,11 @@ def _add_climb(sub: Any) -> None:
         help="tread depth (m; default 0.6)",
     )
     p.add_argument(
-        "--steps", type=_positive_int, default=1, metavar="N", help="number of steps (default 1)"
+        "--steps",
+        type=_positive_int,
+        default=1,
+        metavar="N",
+        help="number of steps (default 1; a staircase is climbed a step at a time, and needs treads of about 0.7 m: see docs/results/README.md)",
     )
     p.add_argument(
         "--out",

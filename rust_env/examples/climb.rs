@@ -1,7 +1,8 @@
 //! Run the scripted climbing gait on single steps: `cargo run --release --example climb -- 1 2 3 4`
 //! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move, CRICKET_CONFIG_DIR to use
 //! another configs/ folder (for tuning the gait), CRICKET_CLIMB_SCALES="mass friction motor" to
-//! scale the robot as the environments' domain randomisation does.
+//! scale the robot as the environments' domain randomisation does, CRICKET_CLIMB_STEPS and
+//! CRICKET_CLIMB_TREAD (m) to climb a staircase.
 use cricket_env::climb::{run_climb, scale_robot, stairs_climb_setup_with};
 use cricket_env::terrain::StairsSpec;
 fn main() {
@@ -15,10 +16,17 @@ fn main() {
     let scales: Vec<f64> = std::env::var("CRICKET_CLIMB_SCALES")
         .map(|v| v.split_whitespace().map(|a| a.parse().unwrap()).collect())
         .unwrap_or_else(|_| vec![1.0, 1.0, 1.0]);
+    // CRICKET_CLIMB_STEPS and CRICKET_CLIMB_TREAD set the staircase's steps and tread (m).
+    let env_num = |k: &str| std::env::var(k).ok().map(|v| v.parse::<f64>().unwrap());
+    let defaults = StairsSpec::default();
+    let n_steps = env_num("CRICKET_CLIMB_STEPS").map_or(defaults.n_steps, |n| n as usize);
+    let tread_m = env_num("CRICKET_CLIMB_TREAD").unwrap_or(defaults.tread_m);
     for &rise in &args {
         let stairs = StairsSpec {
             rise_ht: rise,
-            ..Default::default()
+            n_steps,
+            tread_m,
+            ..defaults
         };
         let (mut sim, g) =
             stairs_climb_setup_with(std::path::Path::new(&dir), stairs, |robot, sim| {

@@ -66,7 +66,10 @@
 //! 1.5 h_t and 26 of 30 2 h_t, and 42 of the 45 corners of 0.6-1 h_t (docs/results/README.md).
 //! From 2.1 h_t up the climb fails: at 3 and 4 h_t in Phase 1, where a level body over the
 //! riser stands too high for the rear legs to reach the ground (a pitched body would be
-//! needed), at 2.1-2.5 h_t in Phase 3. Staircases of two steps stall on the second step.
+//! needed), at 2.1-2.5 h_t in Phase 3. A staircase is climbed one step at a time
+//! (`Climber::next_step`): three 1 h_t steps of 0.7 m treads, but with the default 0.6 m
+//! treads the second step's front lift has no margin, and other treads and rises fail on
+//! some step (docs/results/README.md).
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
@@ -89,6 +92,10 @@ const PITCH_OFFSETS: [f64; 11] = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.45, 0
 /// tipped up, a track lifted above its shoulder (a rise of 2 h_t and more) keeps its wrist
 /// inside the leg's reach.
 const LIFT_PITCHES: [f64; 6] = [0.0, 0.25, 0.5, 0.75, 1.0, 1.25];
+/// How far short of the next riser a staircase's next step starts, front track tips to the
+/// riser (m): the gap the climb starts with ([`START_BEFORE_RISER_M`] less the stance's front
+/// reach).
+const NEXT_RISER_GAP_M: f64 = 0.05;
 /// Smallest knee bend accepted from the inverse kinematics (rad): keeps away from the
 /// stretched-leg singularity, where the joints cannot hold the body.
 const MIN_KNEE_RAD: f64 = 0.12;
@@ -175,7 +182,10 @@ pub struct Climber<'a> {
     yaw: f64,
     track_len: f64,
     track_r: f64,
+    /// The level this step of the climb ends on (m): the next tread up, then the next.
     top_z: f64,
+    /// The level the whole climb ends on (m): the staircase's top (or an obstacle's).
+    goal_z: f64,
     /// Print every move to stderr (for tuning).
     pub verbose: bool,
     /// The front leg whose lift-off pose is being solved (see [`Climber::leg_ik_from`]).
@@ -223,7 +233,7 @@ impl<'a> Climber<'a> {
             let ql: [f64; 4] = std::array::from_fn(|j| s.q_target[leg * 4 + j]);
             *f = pos + rot * r.legs.legs[leg].tip_body(&ql);
         }
-        Ok(Climber {
+        let mut c = Climber {
             r,
             p: params,
             feet,
@@ -233,13 +243,62 @@ impl<'a> Climber<'a> {
             track_len,
             track_r,
             top_z,
+            goal_z: top_z,
             verbose: std::env::var_os("CRICKET_CLIMB_VERBOSE").is_some(),
             lift_leg: std::cell::Cell::new(None),
             lift_failed: [false; 4],
             why: Default::default(),
             contact_shift: std::cell::Cell::new([0.0; 4]),
             centre_y: pos.y,
-        })
+        };
+        c.top_z = c.next_level();
+        Ok(c)
+    }
+
+    /// Start the next step of a staircase, all four tracks on the tread below it. The step-up
+    /// leaves a short stance (rear tracks at the riser behind, front tracks just ahead of
+    /// them, about 0.47 m tip to tip), from which a front leg cannot lift with its margin: the
+    /// front tracks first slide forward toward the next riser (to at most `min_foot_gap_m`
+    /// ahead of the rear tips, the stance the first step's front lifts start from), and the
+    /// robot rolls the rest of the way if the tread is longer; the front tips stop
+    /// [`NEXT_RISER_GAP_M`] short of the riser, as the climb starts.
+    fn next_step(&mut self) -> Result<()> {
+        let level = self.top_z;
+        self.top_z = self.next_level();
+        if self.verbose {
+            eprintln!("  next step: up to level {:.3}", self.top_z);
+        }
+        self.recentre();
+        self.move_body(self.body.x, self.centre_y)?;
+        let front = self.feet[0].x.max(self.feet[1].x);
+        let rear = self.feet[2].x.max(self.feet[3].x);
+        let Some(riser) = self.riser_ahead(front - self.track_len, self.centre_y, level) else {
+            return Ok(());
+        };
+        let goal = riser - NEXT_RISER_GAP_M;
+        let df = (goal - front)
+            .min(rear + self.p.min_foot_gap_m - front)
+            .max(0.0);
+        self.slide([df, df, 0.0, 0.0], df / 2.0)?;
+        let roll = goal - (front + df);
+        if roll > 0.0 {
+            self.slide([roll; 4], roll)?;
+        }
+        Ok(())
+    }
+
+    /// The level the next step of the climb ends on (m): the surface just past the first
+    /// riser ahead of the front tracks, above the level the rear tracks stand on, and never
+    /// above the climb's goal. A staircase is climbed one step at a time, each step with the
+    /// whole cycle of Fig. 4 (on a single step this is the goal).
+    fn next_level(&self) -> f64 {
+        let base = self.level_of(2).max(self.level_of(3));
+        let (x, y) = (self.feet[0].x.min(self.feet[1].x), self.centre_y);
+        let t = self.r.sim.terrain();
+        match self.riser_ahead(x - self.track_len, y, base) {
+            Some(xr) => t.height_at(xr + 0.02, y).min(self.goal_z),
+            None => self.goal_z,
+        }
     }
 
     /// Surface height under a track tip, if the surface is level within `edge_margin_m` of
@@ -1172,20 +1231,26 @@ impl<'a> Climber<'a> {
         // Centre the body between the tracks (a lift's side shift may have left it aside).
         self.recentre();
         self.move_body(self.body.x, self.centre_y)?;
-        let (s2, s3) = (stop(self, 2)?, stop(self, 3)?);
-        let roll = (s2 - self.feet[2].x).min(s3 - self.feet[3].x);
-        if roll > 0.0 {
+        // Only the rear legs still below roll up to the riser (a Phase 3 that stepped one
+        // rear leg up and gave up on the other comes back here).
+        let below: Vec<usize> = [2, 3].into_iter().filter(|&l| !self.on_top(l)).collect();
+        let mut roll = f64::INFINITY;
+        for &leg in &below {
+            roll = roll.min(stop(self, leg)? - self.feet[leg].x);
+        }
+        if roll.is_finite() && roll > 0.0 {
             self.slide([roll; 4], roll)?;
         }
-        let (s2, s3) = (stop(self, 2)?, stop(self, 3)?);
         let mut dxs = [0.0; 4];
-        dxs[2] = (s2 - self.feet[2].x).max(0.0);
-        dxs[3] = (s3 - self.feet[3].x).max(0.0);
+        for &leg in &below {
+            dxs[leg] = (stop(self, leg)? - self.feet[leg].x).max(0.0);
+        }
         self.slide(dxs, 0.0)?;
         self.r.phase = 3;
+        let first = below.first().copied().unwrap_or(2);
         let riser = self
-            .riser_ahead(self.feet[2].x, self.feet[2].y, self.level_of(2))
-            .unwrap_or(self.feet[2].x);
+            .riser_ahead(self.feet[first].x, self.feet[first].y, self.level_of(first))
+            .unwrap_or(self.feet[first].x);
         // The step-up stance: body forward over the riser, front tracks slid to a reach that
         // leaves the body room to shift (the rear tracks stay at the riser's foot).
         let (ahead, reach) = (self.p.step_up.body_ahead_m, self.p.step_up.front_reach_m);
@@ -1316,6 +1381,12 @@ impl<'a> Climber<'a> {
         let gap = self.p.min_foot_gap_m;
         let mut rear_moved = true;
         for cycle in 0..max_cycles {
+            if (0..4).all(|l| self.on_top(l)) && self.top_z < self.goal_z - 1e-6 {
+                // One step of a staircase climbed: the next begins with Phase 1.
+                self.next_step()?;
+                self.lift_failed = [false; 4];
+                rear_moved = true;
+            }
             if (0..4).all(|l| self.on_top(l)) {
                 let cx = self.centre_x();
                 self.move_body(cx, y0)?;
@@ -1511,13 +1582,13 @@ pub fn run_climb(
     }
     let t0 = sim.state().time_s;
     let mut c = Climber::new(sim, params.clone())?;
-    let rise_m = c.top_z - start_level;
+    let rise_m = c.goal_z - start_level;
     let outcome = c.climb(max_cycles);
     let (cycles, failure) = match outcome {
         Ok(n) => (n, None),
         Err(e) => (0, Some(e.to_string())),
     };
-    let success = failure.is_none() && (0..4).all(|l| c.on_top(l));
+    let success = failure.is_none() && c.top_z >= c.goal_z - 1e-6 && (0..4).all(|l| c.on_top(l));
     let min_margin_m = c.runner().min_margin_m;
     let body_contact_steps = c.runner().body_contact_steps;
     let trace = c.take_trace();

@@ -1,7 +1,7 @@
 //! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
 //! a 1 h_t step (and of lower and higher ones) with a positive margin at every control step and
-//! no body contact; the refusal of lifts without margin. Rises above 2 h_t do not yet succeed
-//! (see `docs/results/README.md`).
+//! no body contact; a staircase climbed step by step; the refusal of lifts without margin.
+//! Rises above 2 h_t do not yet succeed (see `docs/results/README.md`).
 mod common;
 use common::*;
 use cricket_env::climb::{
@@ -190,5 +190,46 @@ fn a_lift_without_the_minimum_margin_is_refused_naming_the_leg() {
         rep.min_margin_m > 0.15,
         "a leg lifted: margin {}",
         rep.min_margin_m
+    );
+}
+
+/// A staircase is climbed one step at a time, each with the whole cycle (session 9): after a
+/// step-up the front tracks slide forward to the next riser and Phase 1 starts again. Three
+/// 1 h_t steps with 0.7 m treads: every track on the top tread, a positive margin at every
+/// control step, no body contact, and each step's three phases in order (1, 2, 3, then 1 again).
+#[test]
+fn the_gait_climbs_a_three_step_staircase_step_by_step() {
+    let stairs = StairsSpec {
+        rise_ht: 1.0,
+        n_steps: 3,
+        tread_m: 0.7,
+        ..Default::default()
+    };
+    let (mut sim, g) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs.clone()).unwrap();
+    let rep = run_climb(&mut sim, &g, 30).unwrap();
+    assert!(
+        (rep.rise_m - 0.3).abs() < 1e-9,
+        "sensed rise {}",
+        rep.rise_m
+    );
+    assert!(rep.success, "the climb failed: {:?}", rep.failure);
+    assert_safe(&rep);
+    for (leg, zs) in contact_heights(&sim).iter().enumerate() {
+        assert!(
+            !zs.is_empty() && zs.iter().all(|&z| z > 0.29),
+            "leg {leg} is not on the top tread: contact heights {zs:?}"
+        );
+    }
+    // Phase 1 begins three times: once per step.
+    let phases: Vec<u8> = rep.trace.iter().map(|p| p.phase).collect();
+    let starts = phases.windows(2).filter(|w| w[1] == 1 && w[0] == 3).count();
+    assert_eq!(
+        starts, 2,
+        "Phase 1 restarted {starts} times after a Phase 3"
+    );
+    let top_tread = stairs.run_in_m + 2.0 * stairs.tread_m;
+    assert!(
+        sim.state().body_pos[0] > top_tread,
+        "the body is not over the top tread"
     );
 }
