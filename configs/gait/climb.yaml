@@ -5,7 +5,7 @@
 stride_m: 0.06               # how far a leg moves forward in one movement loop
 clearance_m: 0.05            # how high a leg lifts (the joints' compliance eats 2-4 cm of it). Tuned in session 7 with the body settings below (tools/tune_climb.py; docs/results/README.md)
 body_shift_m: 0.07           # forward/backward body shift before the front/rear legs move
-max_joint_acc_rad_s2: 3.0    # joint acceleration limit of every quintic move (held constant, as the paper). Tuned in session 5 (with that session's other values): 3.0 climbed 1 h_t in 68.5 s for 1028 J/m (2.0: 79.6 s, 1239 J/m) and succeeded at all 135 corners of the domain randomisation tried at 0.6-1 h_t (2.0: 133, 3.5: 129); kept in session 7's search
+max_joint_acc_rad_s2: 3.5    # joint acceleration limit of every quintic move (held constant, as the paper). Session 9, with rear_slide (nominal climbs at 0.5, 0.6, ..., 2.1 h_t; 30 randomised robots at 1, 1.5 and 2 h_t; the 45 corners): 3.5 climbed all 17 rises with a positive margin, 30 of 30 robots at each rise, 45 of 45 corners, 1 h_t in 52.8 s; 4.0 was faster (50.6 s) but lost 2 corners and a robot at 2 h_t; 3.0 took 55.5 s; 4.0-6.0 with faster slides reached the paper's 36-41 s but failed rises or dipped below zero margin (docs/results/README.md). Session 5 had chosen 3.0 over 2.0 and 3.5 on that session's gait
 min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin is at least this
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)
@@ -30,6 +30,7 @@ max_side_shift_m: 0.08       # largest sideways body shift, tried only when forw
 min_supported_track_m: 0.15  # a planted track rests level on at least this much of its length (its forward part); the rest may overhang the edge it stepped past
 front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows)
 rear_first: true             # Phase 1: walk the rear legs up close before the front legs step up (tuned, see clearance_m: with the rear legs back, a front lift over a riser above 1.3 h_t tilts the body onto the lifting leg)
+rear_slide: true             # ... and the rear tracks close up by sliding on the ground (belt driven, the legs following, the front tracks planted) instead of stepping 4 times (session 9: at the old acceleration limit 3.0, 1 h_t in 55.5 s instead of 73.0 s, and 30 of 30 randomised robots at 2 h_t instead of 23; docs/results/README.md)
 roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)
 slide_speed_m_s: 0.1          # peak belt speed of a rolling or sliding move (ASSUMPTION: half the rolling speed of roll.yaml; the legs follow the belts)
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up

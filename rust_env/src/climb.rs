@@ -1398,6 +1398,21 @@ impl<'a> Climber<'a> {
                 continue;
             }
             self.r.phase = if !front_up { 1 } else { 2 };
+            if self.p.rear_first
+                && self.p.rear_slide
+                && rear_moved
+                && !self.on_top(0)
+                && !self.on_top(1)
+            {
+                // The rear tracks close up to `min_foot_gap_m` behind the front tips in one
+                // slide on the four planted tracks (the stepping walk-up took 4 lifts).
+                let d2 = (self.feet[0].x - gap - self.feet[2].x).max(0.0);
+                let d3 = (self.feet[1].x - gap - self.feet[3].x).max(0.0);
+                if d2.max(d3) > 0.01 {
+                    self.slide([0.0, 0.0, d2, d3], (d2 + d3) / 4.0)?;
+                }
+                rear_moved = false;
+            }
             let mut moved = false;
             // With `rear_first`, in Phase 1 the rear legs close up first and the front legs
             // step up once the rear legs can come no closer (a compact stance gives the

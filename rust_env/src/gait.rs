@@ -85,6 +85,10 @@ pub struct GaitParams {
     /// In Phase 1, walk the rear legs up close before the front legs step up.
     #[serde(default)]
     pub rear_first: bool,
+    /// With [`GaitParams::rear_first`], the rear tracks close up by sliding along the ground
+    /// (belt driven, the legs following, the front tracks planted) instead of stepping.
+    #[serde(default)]
+    pub rear_slide: bool,
     /// Phase 2 rolls: once the front tracks are up, all four belts drive the robot forward
     /// until the rear tracks reach the riser, and planted tracks are slid (belt driven, the
     /// leg following) to set the stance for the rear legs' step-up; false walks Phase 2 as

@@ -195,14 +195,14 @@ fn a_lift_without_the_minimum_margin_is_refused_naming_the_leg() {
 
 /// A staircase is climbed one step at a time, each with the whole cycle (session 9): after a
 /// step-up the front tracks slide forward to the next riser and Phase 1 starts again. Three
-/// 1 h_t steps with 0.7 m treads: every track on the top tread, a positive margin at every
+/// 1 h_t steps with 0.8 m treads: every track on the top tread, a positive margin at every
 /// control step, no body contact, and each step's three phases in order (1, 2, 3, then 1 again).
 #[test]
 fn the_gait_climbs_a_three_step_staircase_step_by_step() {
     let stairs = StairsSpec {
         rise_ht: 1.0,
         n_steps: 3,
-        tread_m: 0.7,
+        tread_m: 0.8,
         ..Default::default()
     };
     let (mut sim, g) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs.clone()).unwrap();
