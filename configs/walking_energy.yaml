@@ -3,25 +3,25 @@ source: 'cargo run --release --example walking_table (scripted climb, configs/ga
 points:
 - rise_ht: 0.5
   rise_m: 0.05
-  energy_j_per_m: 789.0802490700817
+  energy_j_per_m: 576.7588364709137
 - rise_ht: 1.0
   rise_m: 0.1
-  energy_j_per_m: 822.3202557744397
+  energy_j_per_m: 653.8259852670504
 - rise_ht: 1.5
   rise_m: 0.15000000000000002
-  energy_j_per_m: 1028.8747146988605
+  energy_j_per_m: 947.3993552811488
 - rise_ht: 2.0
   rise_m: 0.2
-  energy_j_per_m: 1276.721300069118
+  energy_j_per_m: 1053.399048152596
 - rise_ht: 2.5
   rise_m: 0.25
-  energy_j_per_m: 1420.6749469439685
+  energy_j_per_m: 1080.2216185828397
 - rise_ht: 3.0
   rise_m: 0.30000000000000004
-  energy_j_per_m: 2247.8947364684464
+  energy_j_per_m: 1198.3158136688157
 - rise_ht: 3.5
   rise_m: 0.35000000000000003
-  energy_j_per_m: 1081.971744546401
+  energy_j_per_m: 2115.4086282804865
 - rise_ht: 4.0
   rise_m: 0.4
-  energy_j_per_m: 2430.979771327846
+  energy_j_per_m: 2226.2696875132333
