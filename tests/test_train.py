@@ -235,8 +235,8 @@ def test_the_fig7_rule_starts_every_episode_afresh() -> None:
     """One rule object over several episodes (as the bench uses it): the same course gives
     the same episode the second time."""
     rule = fig7_rule()
-    # The bench's second course: the rule switches to walking on it (on the first it rolls
-    # into a block and ends on body contact before any switch).
-    a, b = run_episodes("cricket_gym/CricketModeSwitch-v0", rule, [10001, 10001], name="rule")
+    # The bench's fifth course: the rule switches to walking on it (on the first four it
+    # rolls into a block and ends on body contact before any switch, or reaches the goal).
+    a, b = run_episodes("cricket_gym/CricketModeSwitch-v0", rule, [10004, 10004], name="rule")
     assert a.switches >= 1
     assert (a.switches, a.energy_j, a.steps) == (b.switches, b.energy_j, b.steps)

@@ -7,7 +7,8 @@
 //! body backward, front legs forward (front right, then front left); body forward, rear legs
 //! forward (rear left, then rear right). The phases of Fig. 4 come out of the same cycle:
 //!
-//! - **Phase 1**: the rear legs walk up (short leapfrogging steps), then each front leg
+//! - **Phase 1**: the rear tracks slide up close on the ground (`rear_slide`; or the rear legs
+//!   walk up in short leapfrogging steps), then each front leg
 //!   steps to the nearest place on the tread where its track lies level (at least
 //!   `min_supported_track_m` of it on the tread, the rest overhanging the edge behind it).
 //!   The front swing backs off the riser, lifts above the tread, rises, swings forward in
@@ -58,18 +59,17 @@
 //! is planned again; a rear lift onto the step whose track stays pinned while the body slides
 //! back (`REAR_LIFT_MIN_M`) is called off too, and planned again with the body lowest first.
 //!
-//! STATUS: the whole climb of one step works from 0.5 to 2 h_t (1 h_t: 73.0 s, 2 h_t:
-//! 77.9 s; at 1 and 2 h_t a margin of at least 0.014 m at every control step and no body
-//! contact; at 1.4 h_t the margin dips to -0.015 m once), with session 8's step-up values
+//! STATUS: the whole climb of one step works from 0.5 to 2.1 h_t, every rise with a positive
+//! margin at every control step and no body contact (1 h_t: 52.8 s, 2 h_t: 57.5 s, margins of
+//! at least 0.023 and 0.025 m), with session 8's step-up values and session 9's rear slide
 //! (`configs/gait/climb.yaml`). Under the environments' domain randomisation (friction
-//! 0.8-1.2, masses and motor constants 0.9-1.1) 29 of 30 random robots climb 1 h_t, 29 of 30
-//! 1.5 h_t and 26 of 30 2 h_t, and 42 of the 45 corners of 0.6-1 h_t (docs/results/README.md).
-//! From 2.1 h_t up the climb fails: at 3 and 4 h_t in Phase 1, where a level body over the
-//! riser stands too high for the rear legs to reach the ground (a pitched body would be
-//! needed), at 2.1-2.5 h_t in Phase 3. A staircase is climbed one step at a time
-//! (`Climber::next_step`): three 1 h_t steps of 0.7 m treads, but with the default 0.6 m
-//! treads the second step's front lift has no margin, and other treads and rises fail on
-//! some step (docs/results/README.md).
+//! 0.8-1.2, masses and motor constants 0.9-1.1) 30 of 30 random robots climb 1, 1.5 and 2 h_t,
+//! and all 45 corners of 0.6-1 h_t (docs/results/README.md). Above 2.1 h_t the climb fails:
+//! at 3 and 4 h_t in Phase 1, where a level body over the riser stands too high for the rear
+//! legs to reach the ground (a pitched body would be needed), at 2.5 h_t in Phase 3. A
+//! staircase is climbed one step at a time (`Climber::next_step`): three 1 h_t steps of
+//! 0.8 m treads, but with the default 0.6 m treads the second 1 h_t step's front lifts have
+//! no margin, and other treads and rises fail on some step (docs/results/README.md).
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
