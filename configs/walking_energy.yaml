@@ -18,7 +18,7 @@ points:
   energy_j_per_m: 1080.2216185828397
 - rise_ht: 3.0
   rise_m: 0.30000000000000004
-  energy_j_per_m: 1198.3158136688157
+  energy_j_per_m: 1429.1642517128032
 - rise_ht: 3.5
   rise_m: 0.35000000000000003
   energy_j_per_m: 2115.4086282804865

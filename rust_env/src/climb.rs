@@ -65,11 +65,12 @@
 //! (`configs/gait/climb.yaml`). Under the environments' domain randomisation (friction
 //! 0.8-1.2, masses and motor constants 0.9-1.1) 30 of 30 random robots climb 1, 1.5 and 2 h_t,
 //! and all 45 corners of 0.6-1 h_t (docs/results/README.md). Above 2.1 h_t the climb fails:
-//! at 3 and 4 h_t in Phase 1, where a level body over the riser stands too high for the rear
-//! legs to reach the ground (a pitched body would be needed), at 2.5 h_t in Phase 3. A
-//! staircase is climbed one step at a time (`Climber::next_step`): three 1 h_t steps of
-//! 0.8 m treads, but with the default 0.6 m treads the second 1 h_t step's front lifts have
-//! no margin, and other treads and rises fail on some step (docs/results/README.md).
+//! at 2.5 and 3 h_t in Phase 3 and at 3.5 and 4 h_t in Phase 1, where a level body over the
+//! riser stands too high for the rear legs to reach the ground (a pitched body would be
+//! needed). A staircase is climbed one step at a time (`Climber::next_step`): three 1 h_t
+//! steps of 0.8 m treads, but with the default 0.6 m treads the second 1 h_t step's front
+//! lifts have no margin, and other treads and rises fail on some step
+//! (docs/results/README.md).
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
@@ -1049,7 +1050,11 @@ impl<'a> Climber<'a> {
                 // The joints' compliance lets a leg reaching high sag by more than the lift
                 // clears: aim the rest of the swing higher by the shortfall and rise again.
                 let short = p.z - self.tip_now(leg).z;
-                if let Ok(q) = self.raised_targets(&feet, leg, short) {
+                // The raised pose is still the lift's: its track may tip up (LIFT_PITCHES).
+                self.lift_leg.set(Some(leg));
+                let raised = self.raised_targets(&feet, leg, short);
+                self.lift_leg.set(None);
+                if let Ok(q) = raised {
                     self.r.move_joints(&q, self.p.settle_s)?;
                     sag = short;
                     if self.verbose {
