@@ -83,7 +83,7 @@ def _add_climb(sub: Any) -> None:
         type=_positive_int,
         default=1,
         metavar="N",
-        help="number of steps (default 1; a staircase is climbed a step at a time, and needs treads of about 0.7 m: see docs/results/README.md)",
+        help="number of steps (default 1; a staircase is climbed a step at a time, and needs treads of about 0.8 m: see docs/results/README.md)",
     )
     p.add_argument(
         "--out",

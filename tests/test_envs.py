@@ -347,7 +347,7 @@ def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
     assert "gait_failure" in info and "climb" in info["gait_failure"]
     assert info["reward_fall"] == -10.0 and reward < -9.0
     # the gait gives up at the start of Phase 3, about 40 s (2000 steps) into the 100 s limit
-    assert steps < 0.7 * env.spec.max_episode_steps
+    assert steps < env.spec.max_episode_steps // 2
 
     env = gym.make(STAIRS, rise=3.0, config={"terminate_on_gait_failure": False})
     env.reset(seed=0)

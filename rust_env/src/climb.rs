@@ -252,7 +252,7 @@ impl<'a> Climber<'a> {
             contact_shift: std::cell::Cell::new([0.0; 4]),
             centre_y: pos.y,
         };
-        c.top_z = c.next_level();
+        c.top_z = c.level_past(c.next_riser());
         Ok(c)
     }
 
@@ -264,18 +264,18 @@ impl<'a> Climber<'a> {
     /// robot rolls the rest of the way if the tread is longer; the front tips stop
     /// [`NEXT_RISER_GAP_M`] short of the riser, as the climb starts.
     fn next_step(&mut self) -> Result<()> {
-        let level = self.top_z;
-        self.top_z = self.next_level();
+        self.recentre();
+        self.move_body(self.body.x, self.centre_y)?;
+        let riser = self.next_riser();
+        self.top_z = self.level_past(riser);
         if self.verbose {
             eprintln!("  next step: up to level {:.3}", self.top_z);
         }
-        self.recentre();
-        self.move_body(self.body.x, self.centre_y)?;
-        let front = self.feet[0].x.max(self.feet[1].x);
-        let rear = self.feet[2].x.max(self.feet[3].x);
-        let Some(riser) = self.riser_ahead(front - self.track_len, self.centre_y, level) else {
+        let Some(riser) = riser else {
             return Ok(());
         };
+        let front = self.feet[0].x.max(self.feet[1].x);
+        let rear = self.feet[2].x.max(self.feet[3].x);
         let goal = riser - NEXT_RISER_GAP_M;
         let df = (goal - front)
             .min(rear + self.p.min_foot_gap_m - front)
@@ -288,18 +288,28 @@ impl<'a> Climber<'a> {
         Ok(())
     }
 
-    /// The level the next step of the climb ends on (m): the surface just past the first
-    /// riser ahead of the front tracks, above the level the rear tracks stand on, and never
-    /// above the climb's goal. A staircase is climbed one step at a time, each step with the
-    /// whole cycle of Fig. 4 (on a single step this is the goal).
-    fn next_level(&self) -> f64 {
+    /// x of the first riser ahead of the front tracks (scanned from the back end of the
+    /// leading one, on the climb's centre line) above the level the rear tracks stand on (m).
+    fn next_riser(&self) -> Option<f64> {
         let base = self.level_of(2).max(self.level_of(3));
-        let (x, y) = (self.feet[0].x.min(self.feet[1].x), self.centre_y);
-        let t = self.r.sim.terrain();
-        match self.riser_ahead(x - self.track_len, y, base) {
-            Some(xr) => t.height_at(xr + 0.02, y).min(self.goal_z),
-            None => self.goal_z,
-        }
+        let x = self.feet[0].x.max(self.feet[1].x) - self.track_len;
+        self.riser_ahead(x, self.centre_y, base)
+    }
+
+    /// The level the next step of the climb ends on (m): the surface just past `riser` (see
+    /// [`Climber::next_riser`]), never above the climb's goal; the goal if there is no riser.
+    /// A staircase is climbed one step at a time, each step with the whole cycle of Fig. 4
+    /// (on a single step this is the goal).
+    fn level_past(&self, riser: Option<f64>) -> f64 {
+        riser.map_or(self.goal_z, |xr| {
+            let h = self.r.sim.terrain().height_at(xr + 0.02, self.centre_y);
+            h.min(self.goal_z)
+        })
+    }
+
+    /// Whether all four tracks rest on the climb's goal level (the last tread).
+    fn at_goal(&self) -> bool {
+        self.top_z >= self.goal_z - 1e-6 && (0..4).all(|l| self.on_top(l))
     }
 
     /// Surface height under a track tip, if the surface is level within `edge_margin_m` of
@@ -1386,16 +1396,16 @@ impl<'a> Climber<'a> {
         let gap = self.p.min_foot_gap_m;
         let mut rear_moved = true;
         for cycle in 0..max_cycles {
-            if (0..4).all(|l| self.on_top(l)) && self.top_z < self.goal_z - 1e-6 {
+            if self.at_goal() {
+                let cx = self.centre_x();
+                self.move_body(cx, y0)?;
+                return Ok(cycle);
+            }
+            if (0..4).all(|l| self.on_top(l)) {
                 // One step of a staircase climbed: the next begins with Phase 1.
                 self.next_step()?;
                 self.lift_failed = [false; 4];
                 rear_moved = true;
-            }
-            if (0..4).all(|l| self.on_top(l)) {
-                let cx = self.centre_x();
-                self.move_body(cx, y0)?;
-                return Ok(cycle);
             }
             let front_up = self.on_top(0) && self.on_top(1);
             if front_up && self.p.roll_phase2 {
@@ -1608,7 +1618,7 @@ pub fn run_climb(
         Ok(n) => (n, None),
         Err(e) => (0, Some(e.to_string())),
     };
-    let success = failure.is_none() && c.top_z >= c.goal_z - 1e-6 && (0..4).all(|l| c.on_top(l));
+    let success = failure.is_none() && c.at_goal();
     let min_margin_m = c.runner().min_margin_m;
     let body_contact_steps = c.runner().body_contact_steps;
     let trace = c.take_trace();
