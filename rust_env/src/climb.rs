@@ -89,6 +89,9 @@ use crate::terrain::{StairsSpec, TerrainKind};
 const BODY_HALF: [f64; 3] = [0.185, 0.1425, 0.075];
 /// Offsets from the preferred track pitch tried, in order, when it cannot reach (rad).
 const PITCH_OFFSETS: [f64; 11] = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.45, 0.45, -0.6, 0.6];
+/// Further tip-down pitches a planted rear track may take in a steep step-up stance
+/// ([`Climber::steep_rear`]): standing on its rear end with the wrist raised.
+const STEEP_PITCHES: [f64; 5] = [0.8, 1.0, 1.2, 1.35, 1.5];
 /// Track pitches (rad, tip up) tried in order for a front leg's lift-off pose: level first;
 /// tipped up, a track lifted above its shoulder (a rise of 2 h_t and more) keeps its wrist
 /// inside the leg's reach.
@@ -201,6 +204,9 @@ pub struct Climber<'a> {
     /// Legs whose last lift was called off because the track did not leave the ground
     /// (see [`LIFT_LAG_M`]): their next lift tries a sideways body shift first.
     lift_failed: [bool; 4],
+    /// The rear tracks may stand steeply ([`STEEP_PITCHES`]): set for a step-up whose stance
+    /// the rear legs cannot reach lying level.
+    steep_rear: std::cell::Cell<bool>,
 }
 
 fn body_rotation(quat: &[f64; 4]) -> UnitQuaternion<f64> {
@@ -250,6 +256,7 @@ impl<'a> Climber<'a> {
             lift_failed: [false; 4],
             why: Default::default(),
             contact_shift: std::cell::Cell::new([0.0; 4]),
+            steep_rear: std::cell::Cell::new(false),
             centre_y: pos.y,
         };
         c.top_z = c.level_past(c.next_riser());
@@ -456,9 +463,13 @@ impl<'a> Climber<'a> {
         let mags: Vec<f64> = if lifting {
             LIFT_PITCHES.to_vec()
         } else {
+            // Steep rear tracks: once a stance needs them, or in a move to be carried out
+            // (`explain`; the searches leave them out until then).
+            let steep = !is_front(leg) && (self.steep_rear.get() || explain);
             PITCH_OFFSETS
                 .iter()
                 .map(|off| (self.p.track_pitch_rad + off).clamp(0.0, 1.55))
+                .chain(STEEP_PITCHES.iter().copied().filter(|_| steep))
                 .collect()
         };
         for (i, &mag) in mags.iter().enumerate() {
@@ -510,6 +521,10 @@ impl<'a> Climber<'a> {
                         ) {
                             "a link would rest on the terrain".into()
                         } else {
+                            if !lifting && i >= PITCH_OFFSETS.len() {
+                                // A steep pitch was needed: from now on the searches try it.
+                                self.steep_rear.set(true);
+                            }
                             return Ok(q);
                         }
                     }
@@ -655,7 +670,11 @@ impl<'a> Climber<'a> {
     /// there (m): in the step-up, where three tracks up lift the nominal height out of the
     /// lower rear leg's reach.
     fn body_drops(&self) -> &'static [f64] {
-        if self.stepping_up() {
+        if self.stepping_up() && self.steep_rear.get() {
+            // Standing steeply the lower rear legs reach only from lower still, down to
+            // the body floor.
+            &[0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12]
+        } else if self.stepping_up() {
             &[0.0, 0.02, 0.04]
         } else {
             &[0.0]
@@ -1272,7 +1291,8 @@ impl<'a> Climber<'a> {
         let db = riser + ahead - self.body.x;
         let front = (self.feet[0].x + self.feet[1].x) / 2.0;
         let df = self.body.x + db + reach - front;
-        self.slide([df, df, 0.0, 0.0], db)?;
+        let (df, dr) = self.steep_stance(df, db);
+        self.slide([df, df, dr, dr], db)?;
         self.recentre();
         self.move_body(self.body.x, self.centre_y)?;
         for leg in [2, 3] {
@@ -1287,11 +1307,26 @@ impl<'a> Climber<'a> {
                 let (lo, hi) = (f.x + 0.03, f.x + self.p.max_step_m);
                 let mut found = self.plan_step(leg, lo, hi, lo).is_some();
                 if !found {
-                    for off in [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15] {
-                        let dxs = [off, off, 0.0, 0.0];
+                    // A steep stance's lower rear track may first close up on the riser, so
+                    // that the body can stand further forward.
+                    let closer = [0.04, 0.08, 0.12, 0.16].map(|d| {
+                        let mut dxs = [0.0; 4];
+                        dxs[leg] = d;
+                        dxs
+                    });
+                    let fronts =
+                        [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15].map(|o| [o, o, 0.0, 0.0]);
+                    let steep = self.steep_rear.get();
+                    for dxs in fronts
+                        .into_iter()
+                        .chain(closer.into_iter().filter(|_| steep))
+                    {
+                        let off = dxs[0];
                         if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
                             if self.verbose {
-                                eprintln!("  slide front tracks {off:+.2} m for leg {leg}");
+                                eprintln!(
+                                    "  slide tracks {dxs:+.2?} (front {off:+.2}) m for leg {leg}"
+                                );
                             }
                             self.slide(dxs, 0.0)?;
                             found = true;
@@ -1316,6 +1351,35 @@ impl<'a> Climber<'a> {
             }
         }
         Ok(())
+    }
+
+    /// The step-up stance's slides of the front and rear tracks (m), for the front tracks
+    /// at `df` and the body moving `db`: `(df, 0)` when every leg reaches that stance; else,
+    /// with the rear tracks standing up ([`Climber::steep_rear`]), the stance with the
+    /// shortest front reach, then the least rear slide, from which all four legs reach.
+    fn steep_stance(&mut self, df: f64, db: f64) -> (f64, f64) {
+        let stance = |c: &Self, df: f64, dr: f64| {
+            let mut feet = c.feet;
+            for (leg, f) in feet.iter_mut().enumerate() {
+                f.x += if is_front(leg) { df } else { dr };
+            }
+            let x = c.body.x + db;
+            let z = c.body_z_reaching(&feet, x, c.body.y);
+            c.all_reach(&feet, &Vector3::new(x, c.body.y, z))
+        };
+        if stance(self, df, 0.0) {
+            return (df, 0.0);
+        }
+        self.steep_rear.set(true);
+        let found = (0..=8)
+            .map(|i| df + i as f64 * 0.04)
+            .filter(|&d| d <= df.max(0.0))
+            .flat_map(|d| (0..=12).map(move |k| (d, k as f64 * 0.02)))
+            .find(|&(d, dr)| stance(self, d, dr));
+        if self.verbose {
+            eprintln!("  steep rear stance: (front, rear) slides {found:?}");
+        }
+        found.unwrap_or((df, 0.0))
     }
 
     /// Take the climb's centre line from where the four tracks are now: a roll drifts
