@@ -92,6 +92,9 @@ const PITCH_OFFSETS: [f64; 11] = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.45, 0
 /// Further tip-down pitches a planted rear track may take in a steep step-up stance
 /// ([`Climber::steep_rear`]): standing on its rear end with the wrist raised.
 const STEEP_PITCHES: [f64; 5] = [0.8, 1.0, 1.2, 1.35, 1.5];
+/// How far a steep rear track may creep back while the body shifts forward before a lift
+/// (m; measured: 2-3 cm at 3 h_t).
+const STEEP_CREEP_M: f64 = 0.03;
 /// Track pitches (rad, tip up) tried in order for a front leg's lift-off pose: level first;
 /// tipped up, a track lifted above its shoulder (a rise of 2 h_t and more) keeps its wrist
 /// inside the leg's reach.
@@ -718,7 +721,7 @@ impl<'a> Climber<'a> {
         for frac in [1.0, 0.75, 0.5, 0.25] {
             let bx = start.x + frac * (x - start.x);
             let by = start.y + frac * (y - start.y);
-            let target = Vector3::new(bx, by, self.body_z(bx));
+            let target = Vector3::new(bx, by, self.body_z_reaching(&self.feet, bx, by));
             match self.all_targets(&self.feet, &target) {
                 Ok(_) => {
                     self.go(self.feet, target, true)?;
@@ -886,6 +889,14 @@ impl<'a> Climber<'a> {
         } else {
             drops.to_vec()
         };
+        // Steep rear tracks creep back as the body shifts forward over them: the body must
+        // also reach them from STEEP_CREEP_M further forward.
+        let creep = if self.steep_rear.get() {
+            STEEP_CREEP_M
+        } else {
+            0.0
+        };
+        let creep_dx = Vector3::new(creep, 0.0, 0.0);
         'search: for &drop in &drops {
             for dy in order {
                 for &dx in &dxs {
@@ -896,6 +907,7 @@ impl<'a> Climber<'a> {
                     let b = Vector3::new(x, self.body.y + dy, z);
                     if self.predicted_margin(leg, dx, dy, leg_dx) >= need
                         && self.all_reach(&self.feet, &b)
+                        && (creep == 0.0 || self.all_reach(&self.feet, &(b + creep_dx)))
                     {
                         out.push(b);
                     }
@@ -1303,6 +1315,9 @@ impl<'a> Climber<'a> {
             // swing no longer reaches): plan again from where the robot now stands.
             let mut stepped = false;
             for _ in 0..STEP_UP_ATTEMPTS {
+                if self.steep_rear.get() {
+                    self.regain_reach()?;
+                }
                 let f = self.feet[leg];
                 let (lo, hi) = (f.x + 0.03, f.x + self.p.max_step_m);
                 let mut found = self.plan_step(leg, lo, hi, lo).is_some();
@@ -1317,10 +1332,8 @@ impl<'a> Climber<'a> {
                     let fronts =
                         [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15].map(|o| [o, o, 0.0, 0.0]);
                     let steep = self.steep_rear.get();
-                    for dxs in fronts
-                        .into_iter()
-                        .chain(closer.into_iter().filter(|_| steep))
-                    {
+                    let closer = closer.into_iter().filter(|_| steep);
+                    for dxs in closer.chain(fronts) {
                         let off = dxs[0];
                         if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
                             if self.verbose {
@@ -1375,11 +1388,42 @@ impl<'a> Climber<'a> {
             .map(|i| df + i as f64 * 0.04)
             .filter(|&d| d <= df.max(0.0))
             .flat_map(|d| (0..=12).map(move |k| (d, k as f64 * 0.02)))
-            .find(|&(d, dr)| stance(self, d, dr));
+            .find(|&(d, dr)| stance(self, d, dr))
+            // The tracks creep and the leveller lifts the body: from a stance at the edge of
+            // the rear legs' reach the next move may not reach. Close up further if it can.
+            .map(|(d, dr)| {
+                [dr + 0.04, dr + 0.02]
+                    .into_iter()
+                    .find(|&r| stance(self, d, r))
+                    .map_or((d, dr), |r| (d, r))
+            });
         if self.verbose {
             eprintln!("  steep rear stance: (front, rear) slides {found:?}");
         }
         found.unwrap_or((df, 0.0))
+    }
+
+    /// Move the body back until every leg reaches its planted track again, if one no longer
+    /// does (a rear track standing steeply creeps back under a lift that is called off, and
+    /// the body planned for that lift is then too far ahead of it).
+    fn regain_reach(&mut self) -> Result<()> {
+        if self.all_reach(&self.feet, &self.body) {
+            return Ok(());
+        }
+        let y = self.body.y;
+        let back = (1..=10)
+            .map(|i| self.body.x - i as f64 * 0.02)
+            .find_map(|x| {
+                let b = Vector3::new(x, y, self.body_z_reaching(&self.feet, x, y));
+                self.all_reach(&self.feet, &b).then_some(b)
+            });
+        if let Some(b) = back {
+            if self.verbose {
+                eprintln!("  body back to {:.3} to reach the tracks", b.x);
+            }
+            self.go(self.feet, b, true)?;
+        }
+        Ok(())
     }
 
     /// Take the climb's centre line from where the four tracks are now: a roll drifts
