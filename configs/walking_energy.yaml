@@ -1,5 +1,5 @@
 h_t_m: 0.1
-source: 'cargo run --release --example walking_table (scripted climb, configs/gait/climb.yaml, 20 cycles at most); climbs that failed before the top, so E_W is the energy per metre of the walking they did: 2.5, 3, 3.5, 4'
+source: 'cargo run --release --example walking_table (scripted climb, configs/gait/climb.yaml, 20 cycles at most); climbs that failed before the top, so E_W is the energy per metre of the walking they did: 3.5, 4'
 points:
 - rise_ht: 0.5
   rise_m: 0.05
@@ -15,13 +15,13 @@ points:
   energy_j_per_m: 1053.399048152596
 - rise_ht: 2.5
   rise_m: 0.25
-  energy_j_per_m: 1080.2216185828397
+  energy_j_per_m: 1136.5579194921136
 - rise_ht: 3.0
   rise_m: 0.30000000000000004
-  energy_j_per_m: 1429.1642517128032
+  energy_j_per_m: 1477.2053758673376
 - rise_ht: 3.5
   rise_m: 0.35000000000000003
-  energy_j_per_m: 2115.4086282804865
+  energy_j_per_m: 1595.1965703278277
 - rise_ht: 4.0
   rise_m: 0.4
-  energy_j_per_m: 2226.2696875132333
+  energy_j_per_m: 1644.0839516513088

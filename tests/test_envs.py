@@ -329,10 +329,10 @@ def test_the_scripted_gait_climbs_1_ht_inside_the_environments(env_id: str) -> N
 
 
 def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
-    # 3 h_t is beyond the scripted gait (issue 3): when it gives up, the residual episode
+    # 3.5 h_t is beyond the scripted gait (issue 3): when it gives up, the residual episode
     # terminates on the next step with the fall penalty, long before the time limit; with
     # terminate_on_gait_failure off it runs on, holding the last targets.
-    env = gym.make(STAIRS, rise=3.0)
+    env = gym.make(STAIRS, rise=3.5)
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     steps = 0
@@ -346,10 +346,10 @@ def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
     assert info["termination"] == "gait_failure"
     assert "gait_failure" in info and "climb" in info["gait_failure"]
     assert info["reward_fall"] == -10.0 and reward < -9.0
-    # the gait gives up at the start of Phase 3, about 40 s (2000 steps) into the 100 s limit
-    assert steps < env.spec.max_episode_steps // 2
+    # the gait gives up in Phase 3, about 49 s (2457 steps) into the 100 s limit
+    assert steps < 0.6 * env.spec.max_episode_steps
 
-    env = gym.make(STAIRS, rise=3.0, config={"terminate_on_gait_failure": False})
+    env = gym.make(STAIRS, rise=3.5, config={"terminate_on_gait_failure": False})
     env.reset(seed=0)
     for _ in range(steps + 50):
         _obs, _reward, terminated, truncated, info = env.step(action)

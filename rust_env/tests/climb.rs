@@ -1,12 +1,15 @@
 //! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
 //! a 1 h_t step (and of lower and higher ones) with a positive margin at every control step and
-//! no body contact; a staircase climbed step by step; the refusal of lifts without margin.
-//! Rises above 2 h_t do not yet succeed (see `docs/results/README.md`).
+//! no body contact; a staircase climbed step by step; the refusal of lifts without margin; the
+//! walking-energy table rebuilt by its command. Rises of 2.2-2.3, 2.9 and above 3 h_t do not
+//! yet succeed (see `docs/results/README.md`).
 mod common;
 use common::*;
 use cricket_env::climb::{
-    run_climb, scale_robot, stairs_climb_setup, stairs_climb_setup_with, ClimbReport,
+    build_walking_table, run_climb, scale_robot, stairs_climb_setup, stairs_climb_setup_with,
+    ClimbReport,
 };
+use cricket_env::mode_switch::WalkingEnergyTable;
 use cricket_env::gait::GaitParams;
 use cricket_env::terrain::StairsSpec;
 use cricket_env::Simulation;
@@ -132,6 +135,42 @@ fn the_gait_climbs_a_1_6_ht_step() {
 #[test]
 fn the_gait_climbs_a_2_ht_step() {
     assert_climbs(2.0);
+}
+
+/// 3 h_t climbs since session 10: the rear tracks stand steeply, tip down, in the step-up
+/// stance (`Climber::steep_stance`): lying level they could not reach the ground from a body
+/// high enough to clear the riser's edge.
+#[test]
+fn the_gait_climbs_a_3_ht_step_with_steep_rear_tracks() {
+    assert_climbs(3.0);
+}
+
+/// The walking-energy table under `configs/` is what its command
+/// (`cargo run --release --example walking_table`) builds from the scripted climb: two of its
+/// rises rebuilt here (1 h_t, and 3 h_t with the steep step-up) match the committed values.
+#[test]
+fn the_walking_energy_table_is_rebuilt_by_its_command() {
+    let saved = WalkingEnergyTable::from_file(format!("{CONFIG_DIR}/walking_energy.yaml")).unwrap();
+    assert!(saved
+        .source
+        .as_deref()
+        .is_some_and(|s| s.contains("--example walking_table")));
+    let built = build_walking_table(CONFIG_DIR.as_ref(), &[1.0, 3.0], 20).unwrap();
+    for p in &built.points {
+        let s = saved
+            .points
+            .iter()
+            .find(|q| (q.rise_ht - p.rise_ht).abs() < 1e-12)
+            .unwrap_or_else(|| panic!("no {} h_t entry in the saved table", p.rise_ht));
+        let rel = (s.energy_j_per_m - p.energy_j_per_m).abs() / p.energy_j_per_m;
+        assert!(
+            rel < 1e-9,
+            "{} h_t: saved {} J/m, rebuilt {} J/m (rebuild configs/walking_energy.yaml)",
+            p.rise_ht,
+            s.energy_j_per_m,
+            p.energy_j_per_m
+        );
+    }
 }
 
 /// The environments' domain randomisation draws friction within ±20 % and masses and motor
