@@ -9,8 +9,8 @@ use cricket_env::climb::{
     build_walking_table, run_climb, scale_robot, stairs_climb_setup, stairs_climb_setup_with,
     ClimbReport,
 };
-use cricket_env::mode_switch::WalkingEnergyTable;
 use cricket_env::gait::GaitParams;
+use cricket_env::mode_switch::WalkingEnergyTable;
 use cricket_env::terrain::StairsSpec;
 use cricket_env::Simulation;
 
