@@ -213,8 +213,9 @@ pub struct Climber<'a> {
     /// Legs whose last lift was called off because the track did not leave the ground
     /// (see [`LIFT_LAG_M`]): their next lift tries a sideways body shift first.
     lift_failed: [bool; 4],
-    /// The rear tracks may stand steeply ([`STEEP_PITCHES`]): set for a step-up whose stance
-    /// the rear legs cannot reach lying level.
+    /// The rear tracks may stand steeply ([`STEEP_PITCHES`]) in the planner's searches too:
+    /// set by a step-up stance the rear legs cannot reach lying level, or by a move that
+    /// needed a steep pitch, and kept for the rest of the climb.
     steep_rear: std::cell::Cell<bool>,
 }
 
