@@ -17,7 +17,7 @@ use crate::climb::{stairs_climb_setup_with, Climber, SETTLE_STEPS};
 use crate::config::{RobotConfig, SimConfig};
 use crate::energy::SlidingEnergyWindow;
 use crate::error::{Error, Result};
-use crate::gait::GaitParams;
+use crate::gait::{Gait, GaitParams};
 use crate::kinematics::{CRICKET_LOWER, CRICKET_UPPER};
 use crate::mode_switch::WalkingEnergyTable;
 use crate::rolling::{RollController, RollParams};
@@ -1009,18 +1009,17 @@ fn roll_until_interrupted(
     }
 }
 
-/// Walk: into the climbing posture, then the scripted climb toward the highest level in
-/// the scan ahead; when the gait has nothing left to do (or fails), hold the posture.
+/// Walk: into the climbing posture; then, while a rise is sensed ahead, the scripted climb
+/// toward the highest level in the scan, and on flat ground (a rise below the rule's
+/// `min_rise_m`) the paper's movement loops, one stride per cycle ([`Gait::walk_cycle`]).
+/// When a climb or a cycle fails, or a climb has nothing to do with a rise still ahead (one
+/// it cannot start on), hold the posture.
 fn walk_until_interrupted(
     sw: &mut Switcher<'_, '_>,
     sim: &mut Simulation,
     gait: &GaitParams,
 ) -> Result<()> {
-    let here = {
-        let s = sim.state();
-        s.body_pos[2] - s.height_above_terrain_m
-    };
-    let top = here + sw.rise_ahead(sim.state());
+    let flat = crate::mode_switch::ModeSwitchParams::default().min_rise_m;
     let q_walk = {
         let mut robot = sim.robot_config().clone();
         robot.initial_posture_fl = gait.climb_posture_fl;
@@ -1031,18 +1030,39 @@ fn walk_until_interrupted(
         r.hook = Some(Box::new(HookRef(&mut *sw)));
         r.move_joints(&q_walk, gait.settle_s)?;
     }
+    let q_last;
     let max_cycles = sw.ctx.cfg.max_cycles;
-    let q_last = {
-        let mut c = Climber::with_top(sim, gait.clone(), top)?;
-        c.set_hook(Box::new(HookRef(&mut *sw)));
-        let r = c.climb(max_cycles);
-        let q = c.runner().targets;
-        drop(c);
-        if let Err(e @ Error::Interrupted(_)) = r {
-            return Err(e);
+    loop {
+        let rise = sw.rise_ahead(sim.state());
+        let t0 = sim.state().time_s;
+        let (q, r) = if rise < flat {
+            let loops = Gait {
+                params: gait.clone(),
+            };
+            let mut r = MoveRunner::new(sim, gait.max_joint_acc_rad_s2);
+            r.hook = Some(Box::new(HookRef(&mut *sw)));
+            let out = loops.walk_cycle(&mut r);
+            (r.targets, out)
+        } else {
+            let here = {
+                let s = sim.state();
+                s.body_pos[2] - s.height_above_terrain_m
+            };
+            let mut c = Climber::with_top(sim, gait.clone(), here + rise)?;
+            c.set_hook(Box::new(HookRef(&mut *sw)));
+            let out = c.climb(max_cycles).map(|_| ());
+            (c.runner().targets, out)
+        };
+        match r {
+            Err(e @ Error::Interrupted(_)) => return Err(e),
+            Ok(()) if sim.state().time_s > t0 => continue,
+            // Failed, or nothing done: hold.
+            _ => {
+                q_last = q;
+                break;
+            }
         }
-        q
-    };
+    }
     loop {
         sw.control_step(sim, &q_last, &[0.0; N_TRACKS])?;
     }
