@@ -274,6 +274,21 @@ def test_discrete_action_must_be_an_integer_in_range() -> None:
     env.close()
 
 
+def test_the_walking_mode_walks_on_flat_ground() -> None:
+    # The course starts on flat ground: walking there takes the paper's movement loops (one
+    # stride a cycle), at walking's cost, not rolling's; it used to hold still.
+    env = gym.make("cricket_gym/CricketModeSwitch-v0")
+    env.reset(seed=10000)
+    for _ in range(30):
+        _obs, _reward, terminated, truncated, info = env.step(1)
+        assert not (terminated or truncated), info
+    env.close()
+    assert info["rise_ahead_m"] < 0.02, info
+    assert info["walk_time_s"] > 25.0
+    assert 0.3 < info["distance_m"] < 2.0, info
+    assert 300.0 < info["energy_per_m"] < 3000.0, info
+
+
 def test_step_before_reset_and_after_close_are_errors() -> None:
     env = gym.make(STAIRS).unwrapped
     with pytest.raises(InvalidInputError, match="reset"):

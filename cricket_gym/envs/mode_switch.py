@@ -14,7 +14,7 @@ class CricketModeSwitchEnv(CricketEnv):
     drawn from the reset seed (``course`` in ``configs/env/common.yaml``). Every decision
     period (1 s) the agent chooses to roll on the tracks (the rolling controller, which mounts
     rises up to about h_t with its flippers) or to walk (the scripted climbing gait toward the
-    highest level in the scan ahead). The paper's rule (Fig. 7) switches to walking when the
+    highest level in the scan ahead, or its movement loops on flat ground). The paper's rule (Fig. 7) switches to walking when the
     rolling energy per metre E_R exceeds a threshold on the predicted walking energy E_W; the
     agent sees both and learns its own rule.
 
