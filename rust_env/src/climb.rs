@@ -1322,9 +1322,7 @@ impl<'a> Climber<'a> {
             // swing no longer reaches): plan again from where the robot now stands.
             let mut stepped = false;
             for _ in 0..STEP_UP_ATTEMPTS {
-                if self.steep_rear.get() {
-                    self.regain_reach()?;
-                }
+                self.regain_reach()?;
                 let f = self.feet[leg];
                 let (lo, hi) = (f.x + 0.03, f.x + self.p.max_step_m);
                 let mut found = self.plan_step(leg, lo, hi, lo).is_some();
@@ -1387,7 +1385,9 @@ impl<'a> Climber<'a> {
             let z = c.body_z_reaching(&feet, x, c.body.y);
             c.all_reach(&feet, &Vector3::new(x, c.body.y, z))
         };
-        if stance(self, df, 0.0) {
+        // Level rear tracks at the edge of their reach creep out of it: that stance must also
+        // hold with them STEEP_CREEP_M further back.
+        if stance(self, df, 0.0) && stance(self, df, -STEEP_CREEP_M) {
             return (df, 0.0);
         }
         self.steep_rear.set(true);
