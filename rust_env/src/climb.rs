@@ -29,7 +29,7 @@
 //!   of it, and centres on the climb's line), then each rear leg (left, then right) steps up
 //!   with the `step_up` parameters (its own margin, side shift, support and landing width);
 //!   when no body shift gives a lift its margin, the front tracks slide forward or back first.
-//!   Above about 2.4 h_t the rear legs cannot reach the ground lying level from a body high
+//!   Above about 2.2 h_t the rear legs cannot reach the ground lying level from a body high
 //!   enough to clear the riser's edge: the rear tracks then stand steeply, tip down
 //!   ([`STEEP_PITCHES`], [`Climber::steep_stance`]), the front reach and a rear slide toward the
 //!   riser are searched for a stance every leg reaches, and the body may stand lower, down to
@@ -70,10 +70,9 @@
 //! (`configs/gait/climb.yaml`). Under the environments' domain randomisation (friction
 //! 0.8-1.2, masses and motor constants 0.9-1.1) 30 of 30 random robots climb 1, 1.5 and 2 h_t,
 //! and all 45 corners of 0.6-1 h_t (docs/results/README.md). With steep rear tracks in the
-//! step-up (session 10) 2.4-2.8 h_t and 3 h_t climb too (3 h_t: 64.4 s, margin 0.021 m), but
-//! 2.2-2.3, 2.9 and 3.1 h_t and up fail in Phase 3 (a steep rear track creeps back under the
-//! body, and the last rear lift finds no body position with its margin), 4 h_t with the body
-//! on the edge, and only 6 of 30 random robots climb 3 h_t. A staircase is climbed one step
+//! step-up (session 10) 2.2-2.8 h_t and 3 h_t climb too (3 h_t: 64.4 s, margin 0.021 m), but
+//! 2.9 and 3.1 h_t and up fail in Phase 3 (the last rear lift finds no body position with its
+//! margin), 4 h_t with the body on the edge, and only 6 of 30 random robots climb 3 h_t. A staircase is climbed one step
 //! at a time (`Climber::next_step`): three 1 h_t steps of 0.8 m treads, but with the default
 //! 0.6 m treads the second 1 h_t step's front lifts have no margin, and other treads and rises
 //! fail on some step (docs/results/README.md).

@@ -1,8 +1,8 @@
 //! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
 //! a 1 h_t step (and of lower and higher ones) with a positive margin at every control step and
 //! no body contact; a staircase climbed step by step; the refusal of lifts without margin; the
-//! walking-energy table rebuilt by its command. Rises of 2.2-2.3, 2.9 and above 3 h_t do not
-//! yet succeed (see `docs/results/README.md`).
+//! walking-energy table rebuilt by its command. Rises of 2.9 and above 3 h_t do not yet
+//! succeed (see `docs/results/README.md`).
 mod common;
 use common::*;
 use cricket_env::climb::{
