@@ -700,11 +700,17 @@ impl<'a> Climber<'a> {
     /// [`Climber::body_z`] at x, or lower by one of [`Climber::body_drops`] (see
     /// [`Climber::dropped_z`]) if only from there do all four legs reach `feet`.
     fn body_z_reaching(&self, feet: &[Vector3<f64>; 4], x: f64, y: f64) -> f64 {
+        self.reaching_z(feet, x, y)
+            .unwrap_or_else(|| self.body_z(x))
+    }
+
+    /// The height [`Climber::body_z_reaching`] picks at (x, y) if all four legs reach `feet`
+    /// from one of the heights it tries, else `None`.
+    fn reaching_z(&self, feet: &[Vector3<f64>; 4], x: f64, y: f64) -> Option<f64> {
         self.body_drops()
             .iter()
             .filter_map(|&d| self.dropped_z(x, d))
             .find(|&z| self.all_reach(feet, &Vector3::new(x, y, z)))
-            .unwrap_or_else(|| self.body_z(x))
     }
 
     /// The lowest body-centre height at x that keeps `body_clearance_m` over the terrain
@@ -897,12 +903,8 @@ impl<'a> Climber<'a> {
         };
         // Steep rear tracks creep back as the body shifts forward over them: the body must
         // also reach them from STEEP_CREEP_M further forward.
-        let creep = if self.steep_rear.get() {
-            STEEP_CREEP_M
-        } else {
-            0.0
-        };
-        let creep_dx = Vector3::new(creep, 0.0, 0.0);
+        let steep = self.steep_rear.get();
+        let creep = Vector3::new(STEEP_CREEP_M, 0.0, 0.0);
         'search: for &drop in &drops {
             for dy in order {
                 for &dx in &dxs {
@@ -913,7 +915,7 @@ impl<'a> Climber<'a> {
                     let b = Vector3::new(x, self.body.y + dy, z);
                     if self.predicted_margin(leg, dx, dy, leg_dx) >= need
                         && self.all_reach(&self.feet, &b)
-                        && (creep == 0.0 || self.all_reach(&self.feet, &(b + creep_dx)))
+                        && (!steep || self.all_reach(&self.feet, &(b + creep)))
                     {
                         out.push(b);
                     }
@@ -1338,12 +1340,9 @@ impl<'a> Climber<'a> {
                     let steep = self.steep_rear.get();
                     let closer = closer.into_iter().filter(|_| steep);
                     for dxs in closer.chain(fronts) {
-                        let off = dxs[0];
                         if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
                             if self.verbose {
-                                eprintln!(
-                                    "  slide tracks {dxs:+.2?} (front {off:+.2}) m for leg {leg}"
-                                );
+                                eprintln!("  slide tracks {dxs:+.2?} m for leg {leg}");
                             }
                             self.slide(dxs, 0.0)?;
                             found = true;
@@ -1380,9 +1379,7 @@ impl<'a> Climber<'a> {
             for (leg, f) in feet.iter_mut().enumerate() {
                 f.x += if is_front(leg) { df } else { dr };
             }
-            let x = c.body.x + db;
-            let z = c.body_z_reaching(&feet, x, c.body.y);
-            c.all_reach(&feet, &Vector3::new(x, c.body.y, z))
+            c.reaching_z(&feet, c.body.x + db, c.body.y).is_some()
         };
         // Level rear tracks at the edge of their reach creep out of it: that stance must also
         // hold with them STEEP_CREEP_M further back.
@@ -1420,8 +1417,8 @@ impl<'a> Climber<'a> {
         let back = (1..=10)
             .map(|i| self.body.x - i as f64 * 0.02)
             .find_map(|x| {
-                let b = Vector3::new(x, y, self.body_z_reaching(&self.feet, x, y));
-                self.all_reach(&self.feet, &b).then_some(b)
+                self.reaching_z(&self.feet, x, y)
+                    .map(|z| Vector3::new(x, y, z))
             });
         if let Some(b) = back {
             if self.verbose {

@@ -790,6 +790,11 @@ impl<H: StepHook> StepHook for HookRef<'_, H> {
 // CricketModeSwitch-v0
 // ---------------------------------------------------------------------------------------
 
+/// Height of the terrain under the body (m), from the body's height above it.
+fn ground_under(s: &State) -> f64 {
+    s.body_pos[2] - s.height_above_terrain_m
+}
+
 /// Roll (0) or walk (1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Mode {
@@ -822,7 +827,7 @@ struct Switcher<'c, 'y> {
 impl Switcher<'_, '_> {
     /// The highest rise in the scan ahead, above the terrain under the body (m).
     fn rise_ahead(&self, s: &State) -> f64 {
-        let here = s.body_pos[2] - s.height_above_terrain_m;
+        let here = ground_under(s);
         s.height_scan
             .iter()
             .fold(0.0f64, |m, &h| m.max(h - here))
@@ -1032,23 +1037,20 @@ fn walk_until_interrupted(
     }
     let q_last;
     let max_cycles = sw.ctx.cfg.max_cycles;
+    let loops = Gait {
+        params: gait.clone(),
+    };
     loop {
         let rise = sw.rise_ahead(sim.state());
         let t0 = sim.state().time_s;
         let (q, r) = if rise < flat {
-            let loops = Gait {
-                params: gait.clone(),
-            };
             let mut r = MoveRunner::new(sim, gait.max_joint_acc_rad_s2);
             r.hook = Some(Box::new(HookRef(&mut *sw)));
             let out = loops.walk_cycle(&mut r);
             (r.targets, out)
         } else {
-            let here = {
-                let s = sim.state();
-                s.body_pos[2] - s.height_above_terrain_m
-            };
-            let mut c = Climber::with_top(sim, gait.clone(), here + rise)?;
+            let top = ground_under(sim.state()) + rise;
+            let mut c = Climber::with_top(sim, gait.clone(), top)?;
             c.set_hook(Box::new(HookRef(&mut *sw)));
             let out = c.climb(max_cycles).map(|_| ());
             (c.runner().targets, out)
