@@ -6,6 +6,12 @@ environments but does no work (zeros, never ends), so the ratio of the two train
 (environment steps per second, PPO's updates included) is the share of training time that is
 not simulation. Both run in this process, one after the other, with the hyperparameters of
 ``configs/train/ppo.yml`` and one torch thread. Prints a Markdown table.
+
+It also times the native vector environment's ``step_wait`` inside PPO's rollouts. Were the
+rest of training (policy, buffer, updates) as cheap per step as with the null environment, the
+ratio could be at most ``t_null / (t_null + t_step)``, with ``t_null`` the null run's time per
+environment step and ``t_step`` the simulation's: the bound this simulation cost puts on the
+ratio, whatever the Python layer does.
 """
 
 from __future__ import annotations
@@ -25,6 +31,22 @@ from cricket_gym.sb3 import CricketVecEnv
 from cricket_gym.train import _policy_kwargs, load_config, set_threads
 
 ENV_ID = "cricket_gym/CricketStairs-v0"
+
+
+class TimedVecEnv(CricketVecEnv):
+    """The native vector environment, adding up the wall time spent in ``step_wait``."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.step_s = 0.0
+        self.steps = 0
+
+    def step_wait(self):
+        start = time.perf_counter()
+        out = super().step_wait()
+        self.step_s += time.perf_counter() - start
+        self.steps += self.num_envs
+        return out
 
 
 class NullVecEnv(VecEnv):
@@ -73,6 +95,8 @@ def rate(venv: VecEnv, steps: int) -> float:
         **ppo,
     )
     model.learn(total_timesteps=cfg.ppo.get("n_steps", 512) * venv.num_envs)  # warm-up
+    if isinstance(venv, TimedVecEnv):
+        venv.step_s, venv.steps = 0.0, 0
     start = time.perf_counter()
     model.learn(total_timesteps=steps, reset_num_timesteps=False)
     wall = time.perf_counter() - start
@@ -87,13 +111,21 @@ def main() -> None:
     args = parser.parse_args()
     set_threads()
     cfg = load_config(CONFIG_DIR / "train" / "ppo.yml", ENV_ID)
-    ours, null = [], []
+    ours, null, step_us, bounds = [], [], [], []
     for _ in range(args.repeats):
-        ours.append(rate(CricketVecEnv(ENV_ID, n_envs=cfg.n_envs, **cfg.env_kwargs), args.steps))
+        timed = TimedVecEnv(ENV_ID, n_envs=cfg.n_envs, **cfg.env_kwargs)
+        ours.append(rate(timed, args.steps))
         like = CricketVecEnv(ENV_ID, n_envs=cfg.n_envs)
         null.append(rate(NullVecEnv(like), args.steps))
         like.close()
-    o, z = sorted(ours)[len(ours) // 2], sorted(null)[len(null) // 2]
+        t_step, t_null = timed.step_s / timed.steps, 1.0 / null[-1]
+        step_us.append(1e6 * t_step)
+        bounds.append(t_null / (t_null + t_step))  # within a repeat: the machine drifts
+
+    def med(xs: list[float]) -> float:
+        return sorted(xs)[len(xs) // 2]
+
+    o, z = med(ours), med(null)
     print(
         f"PPO ({cfg.n_envs} envs, n_steps {cfg.ppo.get('n_steps')}, {args.steps} steps, "
         f"median of {args.repeats})\n"
@@ -102,6 +134,11 @@ def main() -> None:
     print("|---|---|---|")
     print(f"| CricketStairs-v0 (native vector env) | {o:.0f} | {o / z:.2f} |")
     print(f"| null env, same spaces | {z:.0f} | 1.00 |")
+    print(
+        f"\nsimulation (step_wait inside PPO): {med(step_us):.0f} µs per environment step, "
+        f"{med(step_us) * 1e-6 * o:.0%} of training time; with the rest as cheap as the null "
+        f"run's, the ratio could be at most {med(bounds):.2f}"
+    )
 
 
 if __name__ == "__main__":

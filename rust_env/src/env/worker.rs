@@ -222,30 +222,36 @@ fn dead() -> Error {
     Error::invalid("env", "the environment has stopped (closed?)")
 }
 
-/// One [`Pool::call`]: the commands, claimed one at a time by whichever thread is free
-/// (the calling thread and every helper), and their replies.
+/// One [`Pool::call`]: the commands, each claimed once by one of the `workers` threads (the
+/// calling thread and the helpers sent the job), and their replies.
 struct Job {
     envs: std::sync::Arc<Vec<Mutex<Env>>>,
     cmds: Vec<Mutex<Option<(usize, Cmd)>>>,
-    next: AtomicUsize,
+    /// Threads working on this job: worker `w` owns the `w`-th contiguous share of `cmds`.
+    workers: usize,
     replies: Vec<Mutex<Option<Reply>>>,
     /// Replies stored so far: the job is finished at `cmds.len()`.
     done: AtomicUsize,
 }
 
 impl Job {
-    /// Run commands until none is left unclaimed.
-    fn work(&self) {
-        loop {
-            let k = self.next.fetch_add(1, Ordering::Relaxed);
-            let Some(slot) = self.cmds.get(k) else {
-                return;
-            };
-            let Some((i, cmd)) = lock(slot).take() else {
+    /// Worker `w` runs its own share of the commands, front to back, then whatever the
+    /// other shares still hold, back to front (a thread with a slow step, a reset or a
+    /// re-plan, is helped, not waited for). Owning a share keeps each environment on the
+    /// same thread from step to step while the work is even, so its simulation stays in that
+    /// core's cache; taking the next free command instead moved environments between cores
+    /// and made a step with 4 environments on 2 threads about 30 % dearer.
+    fn work(&self, w: usize) {
+        let k = self.cmds.len();
+        let share = |v: usize| v * k / self.workers;
+        let own = share(w)..share(w + 1);
+        let others = (0..k).rev().filter(|j| !own.contains(j));
+        for j in own.clone().chain(others) {
+            let Some((i, cmd)) = lock(&self.cmds[j]).take() else {
                 continue;
             };
             let r = lock(&self.envs[i]).call(cmd);
-            *lock(&self.replies[k]) = Some(r);
+            *lock(&self.replies[j]) = Some(r);
             self.done.fetch_add(1, Ordering::Release);
         }
     }
@@ -274,8 +280,8 @@ impl Drop for Helper {
 }
 
 /// N environments stepped by the calling thread and `min(N, cores) - 1` helper threads,
-/// each taking the next unclaimed environment until all have stepped: an environment with
-/// a slow step (a reset, a re-plan) does not hold up the others' threads.
+/// each stepping its own share of the environments and then helping with what is left: an
+/// environment with a slow step (a reset, a re-plan) does not hold up the others' threads.
 pub(crate) struct Pool {
     envs: std::sync::Arc<Vec<Mutex<Env>>>,
     helpers: Vec<Helper>,
@@ -296,7 +302,7 @@ impl Pool {
                 .name(format!("cricket-env-{h}"))
                 .spawn(move || {
                     while let Ok(job) = recv_spin(&hrx) {
-                        job.work();
+                        job.work(h);
                     }
                 })
                 .map_err(|e| Error::invalid("n_envs", format!("cannot start a thread: {e}")))?;
@@ -324,22 +330,22 @@ impl Pool {
             return Err(Error::invalid("index", format!("must be < {n}, got {i}")));
         }
         let k = cmds.len();
+        // Helpers only for a job with work to share.
+        let helping = self.helpers.len().min(k.saturating_sub(1));
         let job = std::sync::Arc::new(Job {
             envs: self.envs.clone(),
             cmds: cmds.into_iter().map(|c| Mutex::new(Some(c))).collect(),
-            next: AtomicUsize::new(0),
+            workers: helping + 1,
             replies: (0..k).map(|_| Mutex::new(None)).collect(),
             done: AtomicUsize::new(0),
         });
-        // Helpers only for a job with work to share.
-        let helping = self.helpers.len().min(k.saturating_sub(1));
         for h in &self.helpers[..helping] {
             h.tx.as_ref()
                 .ok_or_else(helper_died)?
                 .send(job.clone())
                 .map_err(|_| helper_died())?;
         }
-        job.work();
+        job.work(0);
         // Wait only for commands a helper has claimed and not yet finished; a helper that
         // wakes after the calling thread took everything finds nothing to do, and is not
         // waited for (waking a sleeping thread is the cost this pool exists to avoid).
