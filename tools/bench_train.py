@@ -108,9 +108,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=10240)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--n-envs", type=int, default=None, help="environments (default: the config's n_envs)"
+    )
     args = parser.parse_args()
     set_threads()
     cfg = load_config(CONFIG_DIR / "train" / "ppo.yml", ENV_ID)
+    if args.n_envs is not None:
+        if args.n_envs < 1:
+            parser.error(f"--n-envs must be at least 1, got {args.n_envs}")
+        cfg.n_envs = args.n_envs
     ours, null, step_us, bounds = [], [], [], []
     for _ in range(args.repeats):
         timed = TimedVecEnv(ENV_ID, n_envs=cfg.n_envs, **cfg.env_kwargs)

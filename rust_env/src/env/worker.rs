@@ -8,10 +8,10 @@
 //! Every command resumes the coroutine once and gets exactly one reply.
 //!
 //! [`Pool`] runs N such environments on the calling thread and `min(N, cores) - 1` helper
-//! threads, each taking the next environment not yet stepped. A step costs one hand-off
-//! per helper (none for a single environment), instead of two thread wake-ups per
-//! environment, which cost about 100 µs each on this class of VM, as much as half a
-//! simulation step (measured: docs/performance.md).
+//! threads, each stepping its own share of them and then any the others have not started. A
+//! step costs one hand-off per helper (none for a single environment), instead of two thread
+//! wake-ups per environment, which cost about 100 µs each on this class of VM, as much as half
+//! a simulation step (measured: docs/performance.md).
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
