@@ -28,7 +28,7 @@ level_step_m: 0.10           # along one level a rear tip steps at most this far
 edge_clearance_m: 0.03       # a leg stepping onto a level first lifts its tip this far above that level (then swings at clearance_m above the terrain)
 max_side_shift_m: 0.08       # largest sideways body shift, tried only when forward/backward shifts cannot give a lift its margin (tuned, see clearance_m)
 min_supported_track_m: 0.15  # a planted track rests level on at least this much of its length (its forward part); the rest may overhang the edge it stepped past
-front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows)
+front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows); a front lift no body position gives it is planned with min_stability_margin_m alone (session 11: the short stance on a 0.6 m tread after a step-up)
 rear_first: true             # Phase 1: walk the rear legs up close before the front legs step up (tuned, see clearance_m: with the rear legs back, a front lift over a riser above 1.3 h_t tilts the body onto the lifting leg)
 rear_slide: true             # ... and the rear tracks close up by sliding on the ground (belt driven, the legs following, the front tracks planted) instead of stepping 4 times (session 9: at the old acceleration limit 3.0, 1 h_t in 55.5 s instead of 73.0 s, and 30 of 30 randomised robots at 2 h_t instead of 23; docs/results/README.md)
 roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)

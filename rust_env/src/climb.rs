@@ -73,8 +73,9 @@
 //! step-up (session 10) 2.2-2.8 h_t and 3 h_t climb too (3 h_t: 64.4 s, margin 0.021 m), but
 //! 2.9 and 3.1 h_t and up fail in Phase 3 (the last rear lift finds no body position with its
 //! margin), 4 h_t with the body on the edge, and only 6 of 30 random robots climb 3 h_t. A staircase is climbed one step
-//! at a time (`Climber::next_step`): three 1 h_t steps of 0.8 m treads, but with the default
-//! 0.6 m treads the second 1 h_t step's front lifts have no margin, and other treads and rises
+//! at a time (`Climber::next_step`): three 1 h_t steps of the default 0.6 m treads (since
+//! session 11, whose front lifts fall back to the minimum margin: `FRONT_LIFT_RELIEF`) and of
+//! 0.8 m treads, but other treads and rises
 //! fail on some step (docs/results/README.md).
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
@@ -123,6 +124,10 @@ const SWING_STEP_M: f64 = 0.05;
 /// Highest lift of a front tip in one joint-space move (m): a joint-space move from the
 /// ground to high above it sweeps the tip forward into the riser, where it catches.
 const LIFT_STEP_M: f64 = 0.2;
+/// Shares of `front_lift_margin_m` a front lift's plan tries in turn: the full buffer, then
+/// less, down to the minimum margin alone (a short stance on a tread, after a step-up, leaves
+/// the body little room to shift back; measured on 2-step staircases of 0.6 m treads).
+const FRONT_LIFT_RELIEF: [f64; 2] = [1.0, 0.0];
 /// Plans a rear leg's step-up tries before Phase 3 gives up.
 const STEP_UP_ATTEMPTS: usize = 3;
 /// A front leg's swing is called off when, at the top of its rise, the tip is this much lower
@@ -216,6 +221,9 @@ pub struct Climber<'a> {
     /// set by a step-up stance the rear legs cannot reach lying level, or by a move that
     /// needed a steep pitch, and kept for the rest of the climb.
     steep_rear: std::cell::Cell<bool>,
+    /// Share of `front_lift_margin_m` a front lift plans with: 1, or less once no body
+    /// position gives the full buffer ([`FRONT_LIFT_RELIEF`]; set by [`Climber::plan_step`]).
+    front_relief: std::cell::Cell<f64>,
 }
 
 fn body_rotation(quat: &[f64; 4]) -> UnitQuaternion<f64> {
@@ -266,6 +274,7 @@ impl<'a> Climber<'a> {
             why: Default::default(),
             contact_shift: std::cell::Cell::new([0.0; 4]),
             steep_rear: std::cell::Cell::new(false),
+            front_relief: std::cell::Cell::new(1.0),
             centre_y: pos.y,
         };
         c.top_z = c.level_past(c.next_riser());
@@ -766,7 +775,7 @@ impl<'a> Climber<'a> {
     /// Predicted margin beyond the minimum aimed for before lifting `leg` (m).
     fn lift_margin(&self, leg: usize) -> f64 {
         if is_front(leg) {
-            self.p.front_lift_margin_m
+            self.p.front_lift_margin_m * self.front_relief.get()
         } else if self.stepping_up() {
             self.p.step_up.lift_margin_m
         } else {
@@ -928,6 +937,21 @@ impl<'a> Climber<'a> {
         out
     }
 
+    /// With `CRICKET_CLIMB_DEBUG` set, why each body position fails a swing up to `h`.
+    fn debug_swing(&self, leg: usize, x: f64, h: f64, cur_level: f64, bodies: &[Vector3<f64>]) {
+        if std::env::var_os("CRICKET_CLIMB_DEBUG").is_none() || h <= cur_level + 0.01 {
+            return;
+        }
+        for b in bodies {
+            if let Err((i, p, e)) = self.swing_poses(leg, x, h, b, true) {
+                eprintln!(
+                    "      x {x:.3} body {:.3}: waypoint {i} ({:.3},{:.3}): {e}",
+                    b.x, p.x, p.z
+                );
+            }
+        }
+    }
+
     /// Plan a step of `leg` to a foothold with tip x in [lo, hi]: a higher level wins, then
     /// the place nearest `want`; the body stands where the swing reaches and the margin
     /// allows. `None` if no foothold in range can be reached from any such body position.
@@ -961,25 +985,32 @@ impl<'a> Climber<'a> {
             }
             return None;
         }
-        let need = self.p.min_stability_margin_m + self.lift_margin(leg);
+        // A front lift plans with its full buffer over the minimum margin first; only when
+        // no foothold and body position give it, with less (the measured margin must still
+        // reach the minimum before the lift).
+        let reliefs: &[f64] = if is_front(leg) {
+            &FRONT_LIFT_RELIEF
+        } else {
+            &[1.0]
+        };
         let mut n_bodies = 0;
-        for &(x, h) in &xs {
-            let bodies = self.body_options(leg, need, x - f.x);
-            n_bodies = n_bodies.max(bodies.len());
-            if let Some(b) = bodies.iter().find(|b| self.swing_reaches(leg, x, h, b)) {
-                return Some((x, h, *b));
-            }
-            if std::env::var_os("CRICKET_CLIMB_DEBUG").is_some() && h > cur_level + 0.01 {
-                for b in &bodies {
-                    if let Err((i, p, e)) = self.swing_poses(leg, x, h, b, true) {
-                        eprintln!(
-                            "      x {x:.3} body {:.3}: waypoint {i} ({:.3},{:.3}): {e}",
-                            b.x, p.x, p.z
-                        );
+        let mut need = self.p.min_stability_margin_m;
+        for &relief in reliefs {
+            self.front_relief.set(relief);
+            need = self.p.min_stability_margin_m + self.lift_margin(leg);
+            for &(x, h) in &xs {
+                let bodies = self.body_options(leg, need, x - f.x);
+                n_bodies = n_bodies.max(bodies.len());
+                if let Some(b) = bodies.iter().find(|b| self.swing_reaches(leg, x, h, b)) {
+                    if self.verbose && relief < 1.0 {
+                        eprintln!("    leg {leg}: planned with {relief} of the front lift buffer");
                     }
+                    return Some((x, h, *b));
                 }
+                self.debug_swing(leg, x, h, cur_level, &bodies);
             }
         }
+        self.front_relief.set(1.0);
         let why = if n_bodies == 0 {
             format!(
                 "refusing to lift leg {}: no body shift within {:.3} m (sideways {:.3} m) gives \

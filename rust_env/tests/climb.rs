@@ -234,41 +234,50 @@ fn a_lift_without_the_minimum_margin_is_refused_naming_the_leg() {
 
 /// A staircase is climbed one step at a time, each with the whole cycle (session 9): after a
 /// step-up the front tracks slide forward to the next riser and Phase 1 starts again. Three
-/// 1 h_t steps with 0.8 m treads: every track on the top tread, a positive margin at every
-/// control step, no body contact, and each step's three phases in order (1, 2, 3, then 1 again).
+/// 1 h_t steps, with the default 0.6 m treads and with 0.8 m treads: every track on the top
+/// tread, a positive margin at every control step, no body contact, and each step's three
+/// phases in order (1, 2, 3, then 1 again). On 0.6 m treads the stance after a step-up is
+/// short, and the next step's front lifts are planned with less than their full margin
+/// buffer (session 11; before it they were refused).
 #[test]
 fn the_gait_climbs_a_three_step_staircase_step_by_step() {
-    let stairs = StairsSpec {
-        rise_ht: 1.0,
-        n_steps: 3,
-        tread_m: 0.8,
-        ..Default::default()
-    };
-    let (mut sim, g) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs.clone()).unwrap();
-    let rep = run_climb(&mut sim, &g, 30).unwrap();
-    assert!(
-        (rep.rise_m - 0.3).abs() < 1e-9,
-        "sensed rise {}",
-        rep.rise_m
-    );
-    assert!(rep.success, "the climb failed: {:?}", rep.failure);
-    assert_safe(&rep);
-    for (leg, zs) in contact_heights(&sim).iter().enumerate() {
+    for tread_m in [StairsSpec::default().tread_m, 0.8] {
+        let stairs = StairsSpec {
+            rise_ht: 1.0,
+            n_steps: 3,
+            tread_m,
+            ..Default::default()
+        };
+        let (mut sim, g) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs.clone()).unwrap();
+        let rep = run_climb(&mut sim, &g, 30).unwrap();
         assert!(
-            !zs.is_empty() && zs.iter().all(|&z| z > 0.29),
-            "leg {leg} is not on the top tread: contact heights {zs:?}"
+            (rep.rise_m - 0.3).abs() < 1e-9,
+            "sensed rise {}",
+            rep.rise_m
+        );
+        assert!(
+            rep.success,
+            "tread {tread_m} m: the climb failed: {:?}",
+            rep.failure
+        );
+        assert_safe(&rep);
+        for (leg, zs) in contact_heights(&sim).iter().enumerate() {
+            assert!(
+                !zs.is_empty() && zs.iter().all(|&z| z > 0.29),
+                "tread {tread_m} m: leg {leg} is not on the top tread: contact heights {zs:?}"
+            );
+        }
+        // Phase 1 begins three times: once per step.
+        let phases: Vec<u8> = rep.trace.iter().map(|p| p.phase).collect();
+        let starts = phases.windows(2).filter(|w| w[1] == 1 && w[0] == 3).count();
+        assert_eq!(
+            starts, 2,
+            "tread {tread_m} m: Phase 1 restarted {starts} times after a Phase 3"
+        );
+        let top_tread = stairs.run_in_m + 2.0 * stairs.tread_m;
+        assert!(
+            sim.state().body_pos[0] > top_tread,
+            "tread {tread_m} m: the body is not over the top tread"
         );
     }
-    // Phase 1 begins three times: once per step.
-    let phases: Vec<u8> = rep.trace.iter().map(|p| p.phase).collect();
-    let starts = phases.windows(2).filter(|w| w[1] == 1 && w[0] == 3).count();
-    assert_eq!(
-        starts, 2,
-        "Phase 1 restarted {starts} times after a Phase 3"
-    );
-    let top_tread = stairs.run_in_m + 2.0 * stairs.tread_m;
-    assert!(
-        sim.state().body_pos[0] > top_tread,
-        "the body is not over the top tread"
-    );
 }
