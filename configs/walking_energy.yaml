@@ -21,7 +21,7 @@ points:
   energy_j_per_m: 1477.2053758673376
 - rise_ht: 3.5
   rise_m: 0.35000000000000003
-  energy_j_per_m: 1595.1965703278277
+  energy_j_per_m: 1690.6146809805323
 - rise_ht: 4.0
   rise_m: 0.4
-  energy_j_per_m: 1644.0839516513088
+  energy_j_per_m: 1490.122322401373
