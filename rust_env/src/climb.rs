@@ -1314,7 +1314,9 @@ impl<'a> Climber<'a> {
             })?;
             Ok(x - c.p.riser_gap_m - c.track_r - c.track_len)
         };
-        // Centre the body between the tracks (a lift's side shift may have left it aside).
+        // Centre the body between the tracks (a lift's side shift may have left it aside),
+        // from where every leg reaches.
+        self.regain_reach()?;
         self.recentre();
         self.move_body(self.body.x, self.centre_y)?;
         // Only the rear legs still below roll up to the riser (a Phase 3 that stepped one
@@ -1438,23 +1440,26 @@ impl<'a> Climber<'a> {
         found.unwrap_or((df, 0.0))
     }
 
-    /// Move the body back until every leg reaches its planted track again, if one no longer
-    /// does (a rear track standing steeply creeps back under a lift that is called off, and
-    /// the body planned for that lift is then too far ahead of it).
+    /// Move the body back, or else forward, until every leg reaches its planted track again,
+    /// if one no longer does: a rear track standing steeply creeps back under a lift that is
+    /// called off, and the body planned for that lift is then too far ahead of it; a front
+    /// track put down at the edge of its reach ends a few millimetres beyond it once the
+    /// tracks are re-anchored where they landed (staircases, session 11).
     fn regain_reach(&mut self) -> Result<()> {
         if self.all_reach(&self.feet, &self.body) {
             return Ok(());
         }
         let y = self.body.y;
-        let back = (1..=10)
-            .map(|i| self.body.x - i as f64 * 0.02)
-            .find_map(|x| {
-                self.reaching_z(&self.feet, x, y)
-                    .map(|z| Vector3::new(x, y, z))
-            });
-        if let Some(b) = back {
+        let back = (1..=10).map(|i| -(i as f64) * 0.02);
+        let forward = (1..=5).map(|i| i as f64 * 0.02);
+        let found = back.chain(forward).find_map(|dx| {
+            let x = self.body.x + dx;
+            self.reaching_z(&self.feet, x, y)
+                .map(|z| Vector3::new(x, y, z))
+        });
+        if let Some(b) = found {
             if self.verbose {
-                eprintln!("  body back to {:.3} to reach the tracks", b.x);
+                eprintln!("  body to {:.3} to reach the tracks", b.x);
             }
             self.go(self.feet, b, true)?;
         }
