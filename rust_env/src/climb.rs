@@ -73,7 +73,7 @@
 //! step-up (session 10) 2.2-2.8 h_t and 3 h_t climb too (3 h_t: 64.4 s, margin 0.021 m), but
 //! 2.9 and 3.1 h_t and up fail in Phase 3 (the last rear lift finds no body position with its
 //! margin), 4 h_t at Phase 3's start (the rear tracks trail out of reach of a body high
-//! enough to clear the edge), and only 6 of 30 random robots climb 3 h_t. A staircase is climbed one step
+//! enough to clear the edge), and only 7 of 30 random robots climb 3 h_t. A staircase is climbed one step
 //! at a time (`Climber::next_step`): three 1 h_t steps of the default 0.6 m treads (since
 //! session 11, whose front lifts fall back to the minimum margin: `FRONT_LIFT_RELIEF`) and of
 //! 0.8 m treads, but other treads and rises
