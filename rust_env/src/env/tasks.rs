@@ -1035,12 +1035,11 @@ fn walk_until_interrupted(
         r.hook = Some(Box::new(HookRef(&mut *sw)));
         r.move_joints(&q_walk, gait.settle_s)?;
     }
-    let q_last;
     let max_cycles = sw.ctx.cfg.max_cycles;
     let loops = Gait {
         params: gait.clone(),
     };
-    loop {
+    let q_last = loop {
         let rise = sw.rise_ahead(sim.state());
         let t0 = sim.state().time_s;
         let (q, r) = if rise < flat {
@@ -1059,12 +1058,9 @@ fn walk_until_interrupted(
             Err(e @ Error::Interrupted(_)) => return Err(e),
             Ok(()) if sim.state().time_s > t0 => continue,
             // Failed, or nothing done: hold.
-            _ => {
-                q_last = q;
-                break;
-            }
+            _ => break q,
         }
-    }
+    };
     loop {
         sw.control_step(sim, &q_last, &[0.0; N_TRACKS])?;
     }
