@@ -41,7 +41,9 @@ const MIN_KNEE: f64 = 0.12;
 /// The gait's minimum stability margin (m; `min_stability_margin_m`).
 const MIN_MARGIN: f64 = 0.02;
 /// Track pitches tried in the leg plane (rad, both signs).
-const PITCHES: [f64; 12] = [0.0, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.2, 1.35, 1.5, 1.57];
+const PITCHES: [f64; 12] = [
+    0.0, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.2, 1.35, 1.5, 1.57,
+];
 /// Placements tried per leg and body pose.
 const PER_LEG: usize = 40;
 
@@ -219,7 +221,11 @@ fn body_clearance(step: &Step, b: &Body) -> f64 {
         let u = i as f64 / 20.0;
         for sy in [-1.0, 1.0] {
             // The underside, and the front and rear faces.
-            for (x, z) in [(-hx + 2.0 * hx * u, -hz), (hx, -hz + 2.0 * hz * u), (-hx, -hz + 2.0 * hz * u)] {
+            for (x, z) in [
+                (-hx + 2.0 * hx * u, -hz),
+                (hx, -hz + 2.0 * hz * u),
+                (-hx, -hz + 2.0 * hz * u),
+            ] {
                 let p = pose * nalgebra::Point3::new(x, sy * BODY_HALF[1], z);
                 least = least.min(step.clearance(&p));
             }
@@ -301,7 +307,12 @@ impl Scan<'_> {
         Some((best, idx))
     }
 
-    fn try_body(&self, rng: &mut ChaCha8Rng, b: &Body, fixed: Option<&[Vector3<f64>; 4]>) -> Option<Best> {
+    fn try_body(
+        &self,
+        rng: &mut ChaCha8Rng,
+        b: &Body,
+        fixed: Option<&[Vector3<f64>; 4]>,
+    ) -> Option<Best> {
         let pose = pose_of(b);
         let cands: [Vec<Placement>; 4] = std::array::from_fn(|leg| {
             let mut v = Vec::new();
@@ -358,19 +369,50 @@ fn main() {
     // CRICKET_SCAN_Y="lo hi": the tracks' distance from the climb's centre line (m);
     // CRICKET_SCAN_PITCH: the largest body pitch (rad; the gait keeps the body level).
     let ys = env_pair("CRICKET_SCAN_Y", (0.12, 0.4));
-    let max_pitch: f64 = std::env::var("CRICKET_SCAN_PITCH").map_or(0.4, |v| v.parse().expect("pitch"));
-    println!("tracks {:.2}-{:.2} m from the centre line, body pitch within ±{max_pitch:.2} rad", ys.0, ys.1);
+    let max_pitch: f64 =
+        std::env::var("CRICKET_SCAN_PITCH").map_or(0.4, |v| v.parse().expect("pitch"));
+    println!(
+        "tracks {:.2}-{:.2} m from the centre line, body pitch within ±{max_pitch:.2} rad",
+        ys.0, ys.1
+    );
     for &rise_ht in &rises {
-        let step = Step { rise: rise_ht * 2.0 * TRACK_R };
-        let front = Region { x: (0.0, 0.9), y: ys, top: true };
-        let rear_low = Region { x: (-0.7, -0.05), y: ys, top: false };
-        let rear_top = Region { x: (0.0, 0.5), y: ys, top: true };
+        let step = Step {
+            rise: rise_ht * 2.0 * TRACK_R,
+        };
+        let front = Region {
+            x: (0.0, 0.9),
+            y: ys,
+            top: true,
+        };
+        let rear_low = Region {
+            x: (-0.7, -0.05),
+            y: ys,
+            top: false,
+        };
+        let rear_top = Region {
+            x: (0.0, 0.5),
+            y: ys,
+            top: true,
+        };
         let cases = [
-            ("first rear lift (rl; rr below)", 2, [front, front, rear_low, rear_low]),
-            ("second rear lift (rr; rl up)", 3, [front, front, rear_top, rear_low]),
+            (
+                "first rear lift (rl; rr below)",
+                2,
+                [front, front, rear_low, rear_low],
+            ),
+            (
+                "second rear lift (rr; rl up)",
+                3,
+                [front, front, rear_top, rear_low],
+            ),
         ];
         for (name, lifting, regions) in cases {
-            let scan = Scan { robot: &robot, step, lifting, regions };
+            let scan = Scan {
+                robot: &robot,
+                step,
+                lifting,
+                regions,
+            };
             for clearance in [0.04, 0.02, 0.0] {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 let mut found: Vec<Best> = Vec::new();
@@ -380,7 +422,11 @@ fn main() {
                         rng.random_range(-0.35..0.4),
                         rng.random_range(-0.15..0.15),
                         rng.random_range(step.rise - 0.1..step.rise + 0.3),
-                        if max_pitch > 0.0 { rng.random_range(-max_pitch..max_pitch) } else { 0.0 },
+                        if max_pitch > 0.0 {
+                            rng.random_range(-max_pitch..max_pitch)
+                        } else {
+                            0.0
+                        },
                     ];
                     if body_clearance(&step, &b) < clearance {
                         continue;
@@ -401,7 +447,8 @@ fn main() {
                             b[0] += rng.random_range(-0.02..0.02);
                             b[1] += rng.random_range(-0.02..0.02);
                             b[2] += rng.random_range(-0.02..0.02);
-                            b[3] = (b[3] + rng.random_range(-0.05..0.05)).clamp(-max_pitch, max_pitch);
+                            b[3] =
+                                (b[3] + rng.random_range(-0.05..0.05)).clamp(-max_pitch, max_pitch);
                             if body_clearance(&step, &b) < clearance {
                                 continue;
                             }

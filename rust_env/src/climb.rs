@@ -1371,9 +1371,37 @@ impl<'a> Climber<'a> {
                     });
                     let fronts =
                         [0.05, 0.1, 0.15, 0.2, -0.05, -0.1, -0.15].map(|o| [o, o, 0.0, 0.0]);
+                    // Staggered: the front track on the lifting leg's side back, the other
+                    // forward, which widens the support triangle where the body stands
+                    // (`examples/stance_scan.rs` finds the high-rise stances staggered).
+                    let staggered =
+                        [(0.1, 0.1), (0.2, 0.1), (0.2, 0.2), (0.3, 0.2)].map(|(ahead, back)| {
+                            if leg == 3 {
+                                [ahead, -back, 0.0, 0.0]
+                            } else {
+                                [-back, ahead, 0.0, 0.0]
+                            }
+                        });
                     let steep = self.steep_rear.get();
                     let closer = closer.into_iter().filter(|_| steep);
-                    for dxs in closer.chain(fronts) {
+                    let closer: Vec<[f64; 4]> = closer.collect();
+                    // ... and both: the rear track closed up and the fronts moved.
+                    let both: Vec<[f64; 4]> = closer
+                        .iter()
+                        .flat_map(|c| {
+                            fronts.iter().chain(&staggered).map(move |f| {
+                                let mut d = *f;
+                                d[leg] = c[leg];
+                                d
+                            })
+                        })
+                        .collect();
+                    for dxs in closer
+                        .into_iter()
+                        .chain(fronts)
+                        .chain(staggered)
+                        .chain(both)
+                    {
                         if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
                             if self.verbose {
                                 eprintln!("  slide tracks {dxs:+.2?} m for leg {leg}");
