@@ -124,6 +124,7 @@ impl Robot {
         pose: &Isometry3<f64>,
         leg: usize,
         foot: Vector3<f64>,
+        planted: bool,
     ) -> Option<Placement> {
         let k = &self.legs[leg];
         let tip_b = pose.inverse_transform_point(&foot.into()).coords;
@@ -153,7 +154,7 @@ impl Robot {
                 };
                 let (wrist, tip) = (w(3), w(4));
                 // A planted track rests tip down or level.
-                if !outboard || wrist.z < tip.z - 1e-9 {
+                if !outboard || (planted && wrist.z < tip.z - 1e-9) {
                     continue;
                 }
                 let clear = |a: nalgebra::Point3<f64>, b: nalgebra::Point3<f64>, c: f64| {
@@ -258,6 +259,25 @@ impl Scan<'_> {
         side_ok && (r.x.0..=r.x.1).contains(&foot.x) && (r.y.0..=r.y.1).contains(&ay)
     }
 
+    /// Whether the lifting leg, from `foot` below, reaches straight up to clear the tread's
+    /// edge and some place on the tread (at most 0.35 m past the riser), from the same body
+    /// pose: the lift and the landing of a step-up.
+    fn swing_ok(&self, pose: &Isometry3<f64>, leg: usize, foot: &Vector3<f64>) -> bool {
+        let top = self.step.rise + TRACK_R + 0.03;
+        let lift = Vector3::new(foot.x, foot.y, top);
+        let lands = (0..=7).any(|i| {
+            let land = Vector3::new(i as f64 * 0.05, foot.y, self.step.rise + TRACK_R - PRESS);
+            self.robot
+                .place(&self.step, pose, leg, land, true)
+                .is_some()
+        });
+        lands
+            && self
+                .robot
+                .place(&self.step, pose, leg, lift, false)
+                .is_some()
+    }
+
     fn sample_foot(&self, rng: &mut ChaCha8Rng, leg: usize) -> Vector3<f64> {
         let r = self.regions[leg];
         let side = if leg == 0 || leg == 2 { 1.0 } else { -1.0 };
@@ -317,7 +337,7 @@ impl Scan<'_> {
         let cands: [Vec<Placement>; 4] = std::array::from_fn(|leg| {
             let mut v = Vec::new();
             if let Some(f) = fixed {
-                v.extend(self.robot.place(&self.step, &pose, leg, f[leg]));
+                v.extend(self.robot.place(&self.step, &pose, leg, f[leg], true));
             }
             for _ in 0..PER_LEG {
                 let foot = match fixed {
@@ -333,7 +353,10 @@ impl Scan<'_> {
                     }
                     None => self.sample_foot(rng, leg),
                 };
-                v.extend(self.robot.place(&self.step, &pose, leg, foot));
+                if leg == self.lifting && !self.swing_ok(&pose, leg, &foot) {
+                    continue;
+                }
+                v.extend(self.robot.place(&self.step, &pose, leg, foot, true));
             }
             v
         });
@@ -380,7 +403,7 @@ fn main() {
             rise: rise_ht * 2.0 * TRACK_R,
         };
         let front = Region {
-            x: (0.0, 0.9),
+            x: env_pair("CRICKET_SCAN_FRONT_X", (0.0, 0.9)),
             y: ys,
             top: true,
         };

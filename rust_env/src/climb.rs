@@ -32,8 +32,13 @@
 //!   Above about 2.2 h_t the rear legs cannot reach the ground lying level from a body high
 //!   enough to clear the riser's edge: the rear tracks then stand steeply, tip down
 //!   ([`STEEP_PITCHES`], [`Climber::steep_stance`]), the front reach and a rear slide toward the
-//!   riser are searched for a stance every leg reaches, and the body may stand lower, down to
-//!   its clearance over the edge.
+//!   riser are searched for a stance every leg reaches (and whose slide every leg follows),
+//!   the body standing less far past the riser if none does, and the body may stand lower,
+//!   down to its clearance over the edge. Above about 3.2 h_t the roll to the riser would
+//!   carry the body over the edge out of the rear legs' reach: it stops short
+//!   ([`Climber::roll_within_reach`]), the rear tracks close up under the body, and the robot
+//!   goes on with the body rising over the edge. A rear step-up that finds no body position
+//!   for its lift also tries the front tracks staggered ([`STAGGERS`]).
 //!
 //! Everything that depends on the rise is computed from the terrain height map under and
 //! ahead of the robot (the robot's perception of the step), never from a per-height table:
@@ -70,10 +75,14 @@
 //! (`configs/gait/climb.yaml`). Under the environments' domain randomisation (friction
 //! 0.8-1.2, masses and motor constants 0.9-1.1) 30 of 30 random robots climb 1, 1.5 and 2 h_t,
 //! and all 45 corners of 0.6-1 h_t (docs/results/README.md). With steep rear tracks in the
-//! step-up (session 10) 2.2-2.8 h_t and 3 h_t climb too (3 h_t: 64.4 s, margin 0.021 m), but
-//! 2.9 and 3.1 h_t and up fail in Phase 3 (the last rear lift finds no body position with its
-//! margin), 4 h_t at Phase 3's start (the rear tracks trail out of reach of a body high
-//! enough to clear the edge), and only 7 of 30 random robots climb 3 h_t. A staircase is climbed one step
+//! step-up (session 10) 2.2-2.8 h_t and 3 h_t climb too (3 h_t: 64.4 s, margin 0.021 m), and
+//! 3.2 h_t with staggered front tracks (session 12), but 2.9, 3.3 h_t and up fail in Phase 3
+//! (a rear lift finds no body position that both gives it its margin and keeps every leg in
+//! reach; 4 h_t at its first rear lift, since session 12; before, at Phase 3's start), 3.1 h_t
+//! dips below zero margin, and only 12 of 30 random robots reach the top of 3 h_t.
+//! `examples/stance_scan.rs` finds static stances for both rear lifts at 4 h_t with
+//! margins of 0.12-0.2 m (staggered front tracks, the lifting rear track near the riser, legs
+//! near full reach): the planner does not reach them. A staircase is climbed one step
 //! at a time (`Climber::next_step`): three 1 h_t steps of the default 0.6 m treads (since
 //! session 11, whose front lifts fall back to the minimum margin: `FRONT_LIFT_RELIEF`) and of
 //! 0.8 m treads, but other treads and rises
@@ -129,6 +138,13 @@ const LIFT_STEP_M: f64 = 0.2;
 /// less, down to the minimum margin alone (a short stance on a tread, after a step-up, leaves
 /// the body little room to shift back; measured on 2-step staircases of 0.6 m treads).
 const FRONT_LIFT_RELIEF: [f64; 2] = [1.0, 0.0];
+/// How far behind the body centre the rear tracks close up when the roll to the riser
+/// stops short (m; [`Climber::roll_within_reach`]): 8.5 cm behind the rear shoulders, whose
+/// vertical axes a tip must stay 0.149 m from (the legs' lateral offset).
+const REAR_UNDER_M: f64 = 0.22;
+/// Front-track slides (m: the front track on the other side forward, the one on the lifting
+/// rear leg's side back) a rear step-up tries when nothing else gives its lift a margin.
+const STAGGERS: [(f64, f64); 4] = [(0.1, 0.1), (0.2, 0.1), (0.2, 0.2), (0.3, 0.2)];
 /// Plans a rear leg's step-up tries before Phase 3 gives up.
 const STEP_UP_ATTEMPTS: usize = 3;
 /// A front leg's swing is called off when, at the top of its rise, the tip is this much lower
@@ -935,6 +951,28 @@ impl<'a> Climber<'a> {
                 }
             }
         }
+        if out.is_empty() && std::env::var_os("CRICKET_CLIMB_DEBUG").is_some() {
+            // Is it the margin or the reach? The best predicted margin of any shift, and of
+            // a shift from which every leg reaches.
+            let (mut any, mut reaching) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+            for dy in [0.0, dy_side] {
+                for &dx in &dxs {
+                    let m = self.predicted_margin(leg, dx, dy, leg_dx);
+                    any = any.max(m);
+                    let reach = drops.iter().any(|&drop| {
+                        self.dropped_z(x0 + dx, drop).is_some_and(|z| {
+                            self.all_reach(&self.feet, &Vector3::new(x0 + dx, self.body.y + dy, z))
+                        })
+                    });
+                    if reach {
+                        reaching = reaching.max(m);
+                    }
+                }
+            }
+            eprintln!(
+                "      leg {leg}: need {need:.3}; best predicted margin {any:.3}, {reaching:.3} where every leg reaches"
+            );
+        }
         out
     }
 
@@ -1196,6 +1234,13 @@ impl<'a> Climber<'a> {
     /// support polygon changes without a lift. With every `dxs[i] == body_dx` the joints do
     /// not move: the robot rolls.
     fn slide(&mut self, dxs: [f64; 4], body_dx: f64) -> Result<()> {
+        self.slide_as(dxs, body_dx, false)
+    }
+
+    /// [`Climber::slide`]; with `follow` a roll (every track and the body by the same
+    /// distance) too moves the joints, so that the body keeps its height over the terrain
+    /// ([`Climber::body_z`]) instead of its present one.
+    fn slide_as(&mut self, dxs: [f64; 4], body_dx: f64, follow: bool) -> Result<()> {
         let dist = dxs
             .iter()
             .chain([&body_dx])
@@ -1204,30 +1249,9 @@ impl<'a> Climber<'a> {
             return Ok(());
         }
         let n = (dist / 0.01).ceil() as usize;
-        let mut qs = vec![self.r.targets];
-        let mut feet = self.feet;
-        let mut body = self.body;
         // A roll (every track and the body by the same distance) keeps the joints still.
-        let roll = dxs.iter().all(|d| (d - body_dx).abs() < 1e-9);
-        for k in 1..=n {
-            let f = k as f64 / n as f64;
-            for leg in 0..4 {
-                feet[leg].x = self.feet[leg].x + f * dxs[leg];
-            }
-            body.x = self.body.x + f * body_dx;
-            if roll {
-                qs.push(self.r.targets);
-                continue;
-            }
-            body.z = self.body_z_reaching(&feet, body.x, body.y);
-            let mut q = [0.0; N_JOINTS];
-            for leg in 0..4 {
-                let seed: [f64; 4] = std::array::from_fn(|j| qs[k - 1][leg * 4 + j]);
-                let ql = self.leg_ik_from(leg, &feet[leg], &body, &seed)?;
-                q[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
-            }
-            qs.push(q);
-        }
+        let roll = !follow && dxs.iter().all(|d| (d - body_dx).abs() < 1e-9);
+        let (qs, feet, body) = self.slide_targets(dxs, body_dx, n, roll)?;
         // Smoothstep in time: the belts and the joints start and stop together.
         let dur = 1.875 * dist / self.p.slide_speed_m_s;
         let progress = move |t: f64| {
@@ -1270,6 +1294,91 @@ impl<'a> Climber<'a> {
             self.print_state(&self.body);
         }
         Ok(())
+    }
+
+    /// The longest roll of at most `roll` m after which every leg still reaches with the body
+    /// at its height there ([`Climber::body_z`]; rear tracks standing steeply if they must).
+    /// A roll keeps the joints still, so the body ends it as far ahead of the rear tracks as
+    /// it started; over a high riser (measured: 4 h_t) the full roll to the riser carries the
+    /// body over the edge, where it must rise out of the rear legs' reach. The rear tracks
+    /// then close up to the riser by sliding, the body staying behind the edge.
+    fn roll_within_reach(&self, roll: f64) -> f64 {
+        // With the body up to STEEP_CREEP_M further on (it creeps over the planted tracks).
+        let reach_after = |d: f64| {
+            let mut feet = self.feet;
+            for f in feet.iter_mut() {
+                f.x += d;
+            }
+            [0.0, STEEP_CREEP_M].iter().all(|&creep| {
+                let x = self.body.x + d + creep;
+                self.all_reach(&feet, &Vector3::new(x, self.body.y, self.body_z(x)))
+            })
+        };
+        // Only a roll that ends with the body over an edge it must rise to clear is shortened.
+        if self.body_floor(self.body.x + roll) <= self.body.z || reach_after(roll) {
+            return roll;
+        }
+        let was = self.steep_rear.replace(true);
+        let n = (roll / 0.02).floor() as usize;
+        // No shorter roll reaching either (a staircase's next riser also sets the body's
+        // height): the full roll, as a lower riser has it.
+        let d = (0..n)
+            .map(|i| roll - i as f64 * 0.02)
+            .find(|&d| reach_after(d))
+            .unwrap_or(roll);
+        self.steep_rear.set(was);
+        if self.verbose {
+            eprintln!("  roll {d:.3} m of {roll:.3} m: the rear legs reach from there");
+        }
+        d
+    }
+
+    /// The joint targets of [`Climber::slide_as`] at each of its `n` sub-steps (the present
+    /// targets first; all of them with `roll`), and the planned tracks and body at its end.
+    /// An error names the first leg that cannot follow.
+    #[allow(clippy::type_complexity)]
+    fn slide_targets(
+        &self,
+        dxs: [f64; 4],
+        body_dx: f64,
+        n: usize,
+        roll: bool,
+    ) -> Result<(Vec<[f64; N_JOINTS]>, [Vector3<f64>; 4], Vector3<f64>)> {
+        let mut qs = vec![self.r.targets];
+        let mut feet = self.feet;
+        let mut body = self.body;
+        for k in 1..=n {
+            let f = k as f64 / n as f64;
+            for leg in 0..4 {
+                feet[leg].x = self.feet[leg].x + f * dxs[leg];
+            }
+            body.x = self.body.x + f * body_dx;
+            if roll {
+                qs.push(self.r.targets);
+                continue;
+            }
+            body.z = self.body_z_reaching(&feet, body.x, body.y);
+            let mut q = [0.0; N_JOINTS];
+            for leg in 0..4 {
+                let seed: [f64; 4] = std::array::from_fn(|j| qs[k - 1][leg * 4 + j]);
+                let ql = self.leg_ik_from(leg, &feet[leg], &body, &seed)?;
+                q[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
+            }
+            qs.push(q);
+        }
+        Ok((qs, feet, body))
+    }
+
+    /// Whether [`Climber::slide`] by `dxs` and `body_dx` can be carried out: every leg
+    /// reaches at every sub-step.
+    fn slide_feasible(&self, dxs: [f64; 4], body_dx: f64) -> bool {
+        let dist = dxs
+            .iter()
+            .chain([&body_dx])
+            .fold(0.0f64, |m, d| m.max(d.abs()));
+        let n = (dist / 0.01).ceil().max(1.0) as usize;
+        let roll = dxs.iter().all(|d| (d - body_dx).abs() < 1e-9);
+        self.slide_targets(dxs, body_dx, n, roll).is_ok()
     }
 
     /// [`Climber::plan_step`] as if the tracks had first slid by `dxs` (see
@@ -1327,7 +1436,31 @@ impl<'a> Climber<'a> {
             roll = roll.min(stop(self, leg)? - self.feet[leg].x);
         }
         if roll.is_finite() && roll > 0.0 {
-            self.slide([roll; 4], roll)?;
+            let short = self.roll_within_reach(roll);
+            self.slide([short; 4], short)?;
+            if short < roll {
+                // The rear tracks close up under the body, the body staying behind the edge,
+                // then the robot goes on to the riser with the body rising over the edge.
+                // Centre the body between the tracks first (a roll drifts sideways): a rear
+                // tip under its shoulder is only just outside the joint-1 axis's offset.
+                self.recentre();
+                self.move_body(self.body.x, self.centre_y)?;
+                let mut dxs = [0.0; 4];
+                for &leg in &below {
+                    dxs[leg] = (self.body.x - REAR_UNDER_M - self.feet[leg].x).max(0.0);
+                }
+                self.slide(dxs, 0.0)?;
+                let mut rest = f64::INFINITY;
+                for &leg in &below {
+                    rest = rest.min(stop(self, leg)? - self.feet[leg].x);
+                }
+                if rest > 0.0 {
+                    self.slide_as([rest; 4], rest, true)?;
+                }
+                // Each slide drifts the body sideways (3-4 cm at 3.5 h_t): centre it again.
+                self.recentre();
+                self.move_body(self.body.x, self.centre_y)?;
+            }
         }
         let mut dxs = [0.0; 4];
         for &leg in &below {
@@ -1345,7 +1478,20 @@ impl<'a> Climber<'a> {
         let db = riser + ahead - self.body.x;
         let front = (self.feet[0].x + self.feet[1].x) / 2.0;
         let df = self.body.x + db + reach - front;
-        let (df, dr) = self.steep_stance(df, db);
+        // Without a stance every leg reaches, the slide to (df, 0) is still made if it can be
+        // (the tracks then re-anchor where they land). Over a high riser it cannot (measured:
+        // 4 h_t): the body then stands less far past the riser.
+        let (df, dr, db) = match self.steep_stance(df, db) {
+            Some((df, dr)) => (df, dr, db),
+            None if self.slide_feasible([df, df, 0.0, 0.0], db) => (df, 0.0, db),
+            None => (1..=6)
+                .map(|i| db - i as f64 * 0.03)
+                .find_map(|d| {
+                    let df = self.body.x + d + reach - front;
+                    self.steep_stance(df, d).map(|(df, dr)| (df, dr, d))
+                })
+                .unwrap_or((df, 0.0, db)),
+        };
         self.slide([df, df, dr, dr], db)?;
         self.recentre();
         self.move_body(self.body.x, self.centre_y)?;
@@ -1374,14 +1520,13 @@ impl<'a> Climber<'a> {
                     // Staggered: the front track on the lifting leg's side back, the other
                     // forward, which widens the support triangle where the body stands
                     // (`examples/stance_scan.rs` finds the high-rise stances staggered).
-                    let staggered =
-                        [(0.1, 0.1), (0.2, 0.1), (0.2, 0.2), (0.3, 0.2)].map(|(ahead, back)| {
-                            if leg == 3 {
-                                [ahead, -back, 0.0, 0.0]
-                            } else {
-                                [-back, ahead, 0.0, 0.0]
-                            }
-                        });
+                    let staggered = STAGGERS.map(|(ahead, back)| {
+                        if leg == 3 {
+                            [ahead, -back, 0.0, 0.0]
+                        } else {
+                            [-back, ahead, 0.0, 0.0]
+                        }
+                    });
                     let steep = self.steep_rear.get();
                     let closer = closer.into_iter().filter(|_| steep);
                     let closer: Vec<[f64; 4]> = closer.collect();
@@ -1434,8 +1579,9 @@ impl<'a> Climber<'a> {
     /// The step-up stance's slides of the front and rear tracks (m), for the front tracks
     /// at `df` and the body moving `db`: `(df, 0)` when every leg reaches that stance; else,
     /// with the rear tracks standing up ([`Climber::steep_rear`]), the stance with the
-    /// shortest front reach, then the least rear slide, from which all four legs reach.
-    fn steep_stance(&mut self, df: f64, db: f64) -> (f64, f64) {
+    /// shortest front reach, then the least rear slide, from which all four legs reach;
+    /// `None` if there is none.
+    fn steep_stance(&mut self, df: f64, db: f64) -> Option<(f64, f64)> {
         let stance = |c: &Self, df: f64, dr: f64| {
             let mut feet = c.feet;
             for (leg, f) in feet.iter_mut().enumerate() {
@@ -1443,29 +1589,31 @@ impl<'a> Climber<'a> {
             }
             c.reaching_z(&feet, c.body.x + db, c.body.y).is_some()
         };
+        // ... and whose slide can be carried out.
+        let slides = |c: &Self, df: f64, dr: f64| c.slide_feasible([df, df, dr, dr], db);
         // Level rear tracks at the edge of their reach creep out of it: that stance must also
         // hold with them STEEP_CREEP_M further back.
         if stance(self, df, 0.0) && stance(self, df, -STEEP_CREEP_M) {
-            return (df, 0.0);
+            return Some((df, 0.0));
         }
         self.steep_rear.set(true);
         let found = (0..=8)
             .map(|i| df + i as f64 * 0.04)
             .filter(|&d| d <= df.max(0.0))
             .flat_map(|d| (0..=12).map(move |k| (d, k as f64 * 0.02)))
-            .find(|&(d, dr)| stance(self, d, dr))
+            .find(|&(d, dr)| stance(self, d, dr) && slides(self, d, dr))
             // The tracks creep and the leveller lifts the body: from a stance at the edge of
             // the rear legs' reach the next move may not reach. Close up further if it can.
             .map(|(d, dr)| {
                 [dr + 0.04, dr + 0.02]
                     .into_iter()
-                    .find(|&r| stance(self, d, r))
+                    .find(|&r| stance(self, d, r) && slides(self, d, r))
                     .map_or((d, dr), |r| (d, r))
             });
         if self.verbose {
             eprintln!("  steep rear stance: (front, rear) slides {found:?}");
         }
-        found.unwrap_or((df, 0.0))
+        found
     }
 
     /// Move the body back, or else forward, until every leg reaches its planted track again,

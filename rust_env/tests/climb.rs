@@ -145,6 +145,37 @@ fn the_gait_climbs_a_3_ht_step_with_steep_rear_tracks() {
     assert_climbs(3.0);
 }
 
+/// 3.2 h_t climbs since session 12: the second rear leg's step-up finds its margin with the
+/// front tracks staggered (the one on its side back, the other forward).
+#[test]
+fn the_gait_climbs_a_3_2_ht_step_with_staggered_front_tracks() {
+    assert_climbs(3.2);
+}
+
+/// 4 h_t does not climb yet (issue 3). Since session 12 the attempt gets through Phases 1
+/// and 2 (the roll stops short of the edge, the rear tracks close up under the body and
+/// stand steeply, the body rises over the edge) and is refused at the first rear lift of
+/// Phase 3, with no body contact: no body position both gives the lift its margin and
+/// keeps every leg in reach. This pins how far it gets; a change that climbs 4 h_t replaces
+/// it with `assert_climbs(4.0)`.
+#[test]
+fn the_4_ht_attempt_reaches_the_rear_step_up_and_is_refused_there() {
+    let mut sim = step_sim(4.0);
+    let rep = run_climb(&mut sim, &gait(), 20).unwrap();
+    assert!(!rep.success);
+    let why = rep.failure.as_deref().unwrap_or("");
+    assert!(
+        why.contains("phase 3: rear leg 2 cannot step up") && why.contains("leg rl"),
+        "{why}"
+    );
+    assert_eq!(rep.body_contact_steps, 0);
+    assert!(
+        rep.phase_time_s[1] > 5.0 && rep.phase_time_s[2] > 0.0,
+        "{:?}",
+        rep.phase_time_s
+    );
+}
+
 /// The walking-energy table under `configs/` is what its command
 /// (`cargo run --release --example walking_table`) builds from the scripted climb: two of its
 /// rises rebuilt here (1 h_t, and 3 h_t with the steep step-up) match the committed values.
