@@ -21,7 +21,7 @@ points:
   energy_j_per_m: 1477.2053758673376
 - rise_ht: 3.5
   rise_m: 0.35000000000000003
-  energy_j_per_m: 1690.6146809805323
+  energy_j_per_m: 1593.9398166443302
 - rise_ht: 4.0
   rise_m: 0.4
-  energy_j_per_m: 1490.122322401373
+  energy_j_per_m: 1508.7099249620292

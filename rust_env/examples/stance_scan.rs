@@ -1,14 +1,19 @@
 //! Is there any static stance from which a rear leg can lift onto a step of a given rise?
-//! `cargo run --release --example stance_scan -- 3 4` (rises in h_t; optional env
-//! `CRICKET_SCAN_BODIES`, default 40000, and `CRICKET_SCAN_SEED`).
+//! `cargo run --release --example stance_scan -- 3 4` (rises in h_t). Optional env:
+//! `CRICKET_SCAN_BODIES` (body poses per case, default 40000), `CRICKET_SCAN_SEED` (0),
+//! `CRICKET_SCAN_Y="lo hi"` (the tracks' distance from the centre line, m; 0.12-0.4),
+//! `CRICKET_SCAN_PITCH` (largest body pitch, rad; 0.4) and `CRICKET_SCAN_FRONT_X="lo hi"`
+//! (the front tips' distance past the riser, m; 0-0.9). Results: docs/results/README.md.
 //!
 //! The scripted gait (rust_env/src/climb.rs) climbs 3 h_t but not 4 h_t. This scan asks the
 //! question without the gait's planner: over random body poses (position, and pitch, which
 //! the gait never uses) and random track placements, with any track pitch the legs can
 //! take, is there a stance in which all four legs reach their tracks, no link or track dips
-//! into the terrain, the body's underside clears the terrain by `clearance`, and the centre
-//! of mass lies inside the triangle of the three tracks that stay down with at least the
-//! gait's minimum margin (0.02 m)? Two lifts are asked about, as in Phase 3 of Fig. 4:
+//! into the terrain, the body's underside clears the terrain by `clearance`, the lifting leg
+//! reaches straight up over the tread's edge and down onto the tread from the same pose, and
+//! the centre of mass lies inside the contacts of the three tracks that stay down with at
+//! least the gait's minimum margin (0.02 m)? Two lifts are asked about, as in Phase 3 of
+//! Fig. 4:
 //!
 //! - the first rear lift (rear left): front tracks on the tread, both rear tracks below;
 //! - the second (rear right): front tracks and the rear left on the tread, the rear right
