@@ -3,7 +3,10 @@
 //! `CRICKET_SCAN_BODIES` (body poses per case, default 40000), `CRICKET_SCAN_SEED` (0),
 //! `CRICKET_SCAN_Y="lo hi"` (the tracks' distance from the centre line, m; 0.12-0.4),
 //! `CRICKET_SCAN_PITCH` (largest body pitch, rad; 0.4) and `CRICKET_SCAN_FRONT_X="lo hi"`
-//! (the front tips' distance past the riser, m; 0-0.9). Results: docs/results/README.md.
+//! (the front tips' distance past the riser, m; 0-0.9) and `CRICKET_SCAN_YAW` (largest |θ1|,
+//! the yaw of a leg's plane, rad; the joint limit π/2) and `CRICKET_SCAN_FRONT_PITCH` (largest
+//! |track pitch| of a front leg, rad; π/2). Each best stance is printed with its
+//! legs' joint angles. Results: docs/results/README.md.
 //!
 //! The scripted gait (rust_env/src/climb.rs) climbs 3 h_t but not 4 h_t. This scan asks the
 //! question without the gait's planner: over random body poses (position, and pitch, which
@@ -25,6 +28,8 @@
 //! the gait at; a negative one is evidence, not proof, that the assumed robot cannot lift
 //! that leg statically. It reads `configs/robot/cricket.urdf` for the link masses and uses
 //! the gait's kinematics ([`LegKinematics`]), margin ([`stability_margin`]) and track size.
+use std::f64::consts::PI;
+
 use cricket_env::kinematics::LegKinematics;
 use cricket_env::stability::stability_margin;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -86,6 +91,9 @@ impl Step {
 #[derive(Clone)]
 struct Placement {
     foot: Vector3<f64>,
+    /// The joint angles (rad) and the track pitch in the leg plane that put the tip there.
+    q: [f64; 4],
+    pitch: f64,
     contacts: Vec<[f64; 2]>,
     moment: Vector3<f64>,
 }
@@ -95,6 +103,10 @@ struct Robot {
     legs: Vec<LegKinematics>,
     link_mass: [(f64, Vector3<f64>); 4],
     body_mass: f64,
+    /// Largest |θ1| (yaw of the leg plane) accepted, rad.
+    max_yaw: f64,
+    /// Largest |track pitch| of a front leg, rad (the gait tilts front tracks up to 0.6).
+    max_front_pitch: f64,
 }
 
 impl Robot {
@@ -114,6 +126,10 @@ impl Robot {
             legs: (0..4).map(LegKinematics::cricket).collect(),
             link_mass: std::array::from_fn(|i| inertial(&format!("fl_link{}", i + 1))),
             body_mass: inertial("body").0,
+            max_yaw: std::env::var("CRICKET_SCAN_YAW")
+                .map_or(PI / 2.0, |v| v.parse().expect("yaw")),
+            max_front_pitch: std::env::var("CRICKET_SCAN_FRONT_PITCH")
+                .map_or(PI / 2.0, |v| v.parse().expect("front pitch")),
         }
     }
 
@@ -137,7 +153,12 @@ impl Robot {
         let seed = k.mirrored(&[0.0, 2.0, -1.6, -0.4]);
         let shoulder_x = k.base.translation.vector.x;
         let front = leg < 2;
-        for &mag in &PITCHES {
+        let max_pitch = if front {
+            self.max_front_pitch
+        } else {
+            PI / 2.0
+        };
+        for &mag in PITCHES.iter().filter(|&&m| m <= max_pitch) {
             for sign in [1.0, -1.0] {
                 if mag == 0.0 && sign < 0.0 {
                     continue;
@@ -145,7 +166,7 @@ impl Robot {
                 let Ok(q) = k.solve(&tip_b, sign * mag, &seed) else {
                     continue;
                 };
-                if q[2].abs() < MIN_KNEE || q[2] * seed[2] < 0.0 {
+                if q[2].abs() < MIN_KNEE || q[2] * seed[2] < 0.0 || q[0].abs() > self.max_yaw {
                     continue;
                 }
                 let f = k.frames(&q);
@@ -191,6 +212,8 @@ impl Robot {
                 }
                 return Some(Placement {
                     foot,
+                    q,
+                    pitch: sign * mag,
                     contacts,
                     moment,
                 });
@@ -245,6 +268,8 @@ struct Best {
     margin: f64,
     body: Body,
     feet: [Vector3<f64>; 4],
+    /// Each leg's joint angles and track pitch (rad).
+    poses: [([f64; 4], f64); 4],
 }
 
 struct Scan<'a> {
@@ -370,6 +395,7 @@ impl Scan<'_> {
             margin,
             body: *b,
             feet: std::array::from_fn(|l| cands[l][idx[l]].foot),
+            poses: std::array::from_fn(|l| (cands[l][idx[l]].q, cands[l][idx[l]].pitch)),
         })
     }
 }
@@ -487,25 +513,38 @@ fn main() {
                     found.sort_by(|a, b| b.margin.total_cmp(&a.margin));
                     found.truncate(20);
                 }
-                let reached = found.len();
-                match found.first() {
-                    Some(b) => println!(
-                        "rise {rise_ht} h_t, {name}, clearance {clearance:.2}: {bodies_ok} bodies clear, best margin {:+.3} m ({}) at body x {:+.3} y {:+.3} z {:.3} pitch {:+.2} rad; tracks {}",
-                        b.margin,
-                        if b.margin >= MIN_MARGIN { "LIFTS" } else { "below the minimum" },
-                        b.body[0],
-                        b.body[1],
-                        b.body[2],
-                        b.body[3],
-                        b.feet
-                            .iter()
-                            .map(|f| format!("({:+.3},{:+.3},{:.3})", f.x, f.y, f.z - TRACK_R + PRESS))
-                            .collect::<Vec<_>>()
-                            .join(" ")
-                    ),
-                    None => println!(
-                        "rise {rise_ht} h_t, {name}, clearance {clearance:.2}: {bodies_ok} bodies clear, none with all four legs placed ({reached})"
-                    ),
+                let Some(b) = found.first() else {
+                    println!(
+                        "rise {rise_ht} h_t, {name}, clearance {clearance:.2}: {bodies_ok} bodies clear, none with all four legs placed"
+                    );
+                    continue;
+                };
+                println!(
+                    "rise {rise_ht} h_t, {name}, clearance {clearance:.2}: {bodies_ok} bodies clear, best margin {:+.3} m ({}) at body x {:+.3} y {:+.3} z {:.3} pitch {:+.2} rad; tracks {}",
+                    b.margin,
+                    if b.margin >= MIN_MARGIN { "LIFTS" } else { "below the minimum" },
+                    b.body[0],
+                    b.body[1],
+                    b.body[2],
+                    b.body[3],
+                    b.feet
+                        .iter()
+                        .map(|f| format!("({:+.3},{:+.3},{:.3})", f.x, f.y, f.z - TRACK_R + PRESS))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                );
+                // Each leg's pose, and how far its forward kinematics puts the tip from the
+                // planned track (a check of the search itself).
+                let pose = pose_of(&b.body);
+                for (leg, (q, pitch)) in b.poses.iter().enumerate() {
+                    let tip = pose * nalgebra::Point3::from(robot.legs[leg].tip_body(q));
+                    println!(
+                        "    {}: q {:+.2?} rad, track pitch {:+.2} rad, tip {:.1e} m from its place",
+                        robot.legs[leg].name,
+                        q,
+                        pitch,
+                        (tip.coords - b.feet[leg]).norm()
+                    );
                 }
             }
         }
