@@ -137,7 +137,7 @@ impl Robot {
         self.body_mass + 4.0 * self.link_mass.iter().map(|m| m.0).sum::<f64>()
     }
 
-    /// `leg` with its track tip at `foot` (world; resting on level `level`) from body pose
+    /// `leg` with its track tip at `foot` (world; planted, or in the air) from body pose
     /// `pose`: the first pitch that reaches with every check passed, or `None`.
     fn place(
         &self,

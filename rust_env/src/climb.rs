@@ -243,6 +243,18 @@ pub struct Climber<'a> {
     front_relief: std::cell::Cell<f64>,
 }
 
+/// A slide's longest move (m), its sub-steps (one per cm, at least one), and whether it is a
+/// roll (every track and the body by the same distance: the joints keep still).
+fn slide_span(dxs: [f64; 4], body_dx: f64) -> (f64, usize, bool) {
+    let dist = dxs
+        .iter()
+        .chain([&body_dx])
+        .fold(0.0f64, |m, d| m.max(d.abs()));
+    let n = (dist / 0.01).ceil().max(1.0) as usize;
+    let roll = dxs.iter().all(|d| (d - body_dx).abs() < 1e-9);
+    (dist, n, roll)
+}
+
 fn body_rotation(quat: &[f64; 4]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(quat[0], quat[1], quat[2], quat[3]))
 }
@@ -306,8 +318,7 @@ impl<'a> Climber<'a> {
     /// robot rolls the rest of the way if the tread is longer; the front tips stop
     /// [`NEXT_RISER_GAP_M`] short of the riser, as the climb starts.
     fn next_step(&mut self) -> Result<()> {
-        self.recentre();
-        self.move_body(self.body.x, self.centre_y)?;
+        self.centre_body()?;
         let riser = self.next_riser();
         self.top_z = self.level_past(riser);
         if self.verbose {
@@ -1241,16 +1252,11 @@ impl<'a> Climber<'a> {
     /// distance) too moves the joints, so that the body keeps its height over the terrain
     /// ([`Climber::body_z`]) instead of its present one.
     fn slide_as(&mut self, dxs: [f64; 4], body_dx: f64, follow: bool) -> Result<()> {
-        let dist = dxs
-            .iter()
-            .chain([&body_dx])
-            .fold(0.0f64, |m, d| m.max(d.abs()));
+        let (dist, n, roll) = slide_span(dxs, body_dx);
         if dist < 1e-4 {
             return Ok(());
         }
-        let n = (dist / 0.01).ceil() as usize;
-        // A roll (every track and the body by the same distance) keeps the joints still.
-        let roll = !follow && dxs.iter().all(|d| (d - body_dx).abs() < 1e-9);
+        let roll = roll && !follow;
         let (qs, feet, body) = self.slide_targets(dxs, body_dx, n, roll)?;
         // Smoothstep in time: the belts and the joints start and stop together.
         let dur = 1.875 * dist / self.p.slide_speed_m_s;
@@ -1372,12 +1378,7 @@ impl<'a> Climber<'a> {
     /// Whether [`Climber::slide`] by `dxs` and `body_dx` can be carried out: every leg
     /// reaches at every sub-step.
     fn slide_feasible(&self, dxs: [f64; 4], body_dx: f64) -> bool {
-        let dist = dxs
-            .iter()
-            .chain([&body_dx])
-            .fold(0.0f64, |m, d| m.max(d.abs()));
-        let n = (dist / 0.01).ceil().max(1.0) as usize;
-        let roll = dxs.iter().all(|d| (d - body_dx).abs() < 1e-9);
+        let (_, n, roll) = slide_span(dxs, body_dx);
         self.slide_targets(dxs, body_dx, n, roll).is_ok()
     }
 
@@ -1416,25 +1417,29 @@ impl<'a> Climber<'a> {
     /// the front tracks sliding first where that gives the lift its margin and reach.
     fn roll_and_step_up(&mut self) -> Result<()> {
         self.r.phase = 2;
-        let stop = |c: &Self, leg: usize| -> Result<f64> {
+        // How far rear leg `leg`'s track is from where it stops, `riser_gap_m` short of the
+        // riser ahead (m).
+        let to_stop = |c: &Self, leg: usize| -> Result<f64> {
             let f = c.feet[leg];
             let x = c.riser_ahead(f.x, f.y, c.level_of(leg)).ok_or_else(|| {
                 Error::invalid("climb", format!("no riser ahead of rear leg {leg}"))
             })?;
-            Ok(x - c.p.riser_gap_m - c.track_r - c.track_len)
+            Ok(x - c.p.riser_gap_m - c.track_r - c.track_len - f.x)
         };
         // Centre the body between the tracks (a lift's side shift may have left it aside),
         // from where every leg reaches.
         self.regain_reach()?;
-        self.recentre();
-        self.move_body(self.body.x, self.centre_y)?;
+        self.centre_body()?;
         // Only the rear legs still below roll up to the riser (a Phase 3 that stepped one
         // rear leg up and gave up on the other comes back here).
         let below: Vec<usize> = [2, 3].into_iter().filter(|&l| !self.on_top(l)).collect();
-        let mut roll = f64::INFINITY;
-        for &leg in &below {
-            roll = roll.min(stop(self, leg)? - self.feet[leg].x);
-        }
+        // The shortest of those distances: how far the robot rolls.
+        let nearest = |c: &Self| {
+            below.iter().try_fold(f64::INFINITY, |m, &leg| {
+                Ok::<_, Error>(m.min(to_stop(c, leg)?))
+            })
+        };
+        let roll = nearest(self)?;
         if roll.is_finite() && roll > 0.0 {
             let short = self.roll_within_reach(roll);
             self.slide([short; 4], short)?;
@@ -1443,28 +1448,23 @@ impl<'a> Climber<'a> {
                 // then the robot goes on to the riser with the body rising over the edge.
                 // Centre the body between the tracks first (a roll drifts sideways): a rear
                 // tip under its shoulder is only just outside the joint-1 axis's offset.
-                self.recentre();
-                self.move_body(self.body.x, self.centre_y)?;
+                self.centre_body()?;
                 let mut dxs = [0.0; 4];
                 for &leg in &below {
                     dxs[leg] = (self.body.x - REAR_UNDER_M - self.feet[leg].x).max(0.0);
                 }
                 self.slide(dxs, 0.0)?;
-                let mut rest = f64::INFINITY;
-                for &leg in &below {
-                    rest = rest.min(stop(self, leg)? - self.feet[leg].x);
-                }
+                let rest = nearest(self)?;
                 if rest > 0.0 {
                     self.slide_as([rest; 4], rest, true)?;
                 }
                 // Each slide drifts the body sideways (3-4 cm at 3.5 h_t): centre it again.
-                self.recentre();
-                self.move_body(self.body.x, self.centre_y)?;
+                self.centre_body()?;
             }
         }
         let mut dxs = [0.0; 4];
         for &leg in &below {
-            dxs[leg] = (stop(self, leg)? - self.feet[leg].x).max(0.0);
+            dxs[leg] = to_stop(self, leg)?.max(0.0);
         }
         self.slide(dxs, 0.0)?;
         self.r.phase = 3;
@@ -1493,8 +1493,7 @@ impl<'a> Climber<'a> {
                 .unwrap_or((df, 0.0, db)),
         };
         self.slide([df, df, dr, dr], db)?;
-        self.recentre();
-        self.move_body(self.body.x, self.centre_y)?;
+        self.centre_body()?;
         for leg in [2, 3] {
             if self.on_top(leg) {
                 continue;
@@ -1647,6 +1646,13 @@ impl<'a> Climber<'a> {
     /// offsets from the old line would leave the body off the middle of its support.
     fn recentre(&mut self) {
         self.centre_y = self.feet.iter().map(|f| f.y).sum::<f64>() / 4.0;
+    }
+
+    /// [`Climber::recentre`], and move the body onto the new centre line.
+    fn centre_body(&mut self) -> Result<()> {
+        self.recentre();
+        self.move_body(self.body.x, self.centre_y)?;
+        Ok(())
     }
 
     /// Nominal lateral position of a leg's tip (world y, m): the climb's centre line plus or
