@@ -1153,13 +1153,52 @@ impl<'a> Climber<'a> {
         // How far the air waypoints are aimed above the path to make up for the sag of a
         // front leg reaching up (see LIFT_LAG_M); zero unless a lift fell short.
         let mut sag = 0.0;
-        for (i, p) in path.into_iter().enumerate() {
+        // With `swing_through`, the forward move's waypoints after the rise (up to the one
+        // over the foothold) are passed in one move without stopping.
+        let chain = if self.p.swing_through && last >= rise + 3 {
+            rise + 1..last
+        } else {
+            0..0
+        };
+        for (i, p) in path.iter().copied().enumerate() {
+            if chain.contains(&i) && i > chain.start {
+                continue;
+            }
+            if i == chain.start && !chain.is_empty() {
+                let start = self.r.targets;
+                let mut goals = Vec::with_capacity(chain.len());
+                for &pk in &path[chain.clone()] {
+                    feet[leg] = pk;
+                    let q = self.swing_targets(&feet, leg, sag);
+                    // The next waypoint's pose is sought from this one's.
+                    match q {
+                        Ok(q) => {
+                            self.r.targets = q;
+                            goals.push(q);
+                        }
+                        Err(e) => {
+                            self.r.targets = start;
+                            return Err(e);
+                        }
+                    }
+                }
+                self.r.targets = start;
+                self.r.move_through(&goals, self.p.settle_s)?;
+                if self.verbose {
+                    let st = self.r.sim.state();
+                    let t = self.tip_now(leg);
+                    eprintln!(
+                        "      swing {}..{}/{last} through to ({:.3},{:.3}) tip ({:.3},{:.3},{:.3}) margin {:.3} body ({:.3},{:.3},{:.3}) link contact {}",
+                        chain.start, chain.end - 1, feet[leg].x, feet[leg].z, t.x, t.y, t.z, st.stability_margin_m, st.body_pos[0], st.body_pos[1], st.body_pos[2], st.link_contact
+                    );
+                }
+                continue;
+            }
             feet[leg] = p;
             self.lift_leg
                 .set((i < rise && is_front(leg)).then_some(leg));
-            let q = if sag > 0.0 && i < last {
-                self.raised_targets(&feet, leg, sag)
-                    .or_else(|_| self.all_targets(&feet, &self.body))
+            let q = if i < last {
+                self.swing_targets(&feet, leg, sag)
             } else {
                 self.all_targets(&feet, &self.body)
             };
@@ -1231,6 +1270,22 @@ impl<'a> Climber<'a> {
         Ok(true)
     }
 
+    /// The targets of a swing waypoint before the last: aimed `sag` higher (see
+    /// [`Climber::step_to`]) where that reaches.
+    fn swing_targets(
+        &self,
+        feet: &[Vector3<f64>; 4],
+        leg: usize,
+        sag: f64,
+    ) -> Result<[f64; N_JOINTS]> {
+        if sag > 0.0 {
+            self.raised_targets(feet, leg, sag)
+                .or_else(|_| self.all_targets(feet, &self.body))
+        } else {
+            self.all_targets(feet, &self.body)
+        }
+    }
+
     /// Where `leg`'s track tip is now (world, m).
     fn tip_now(&self, leg: usize) -> Vector3<f64> {
         let st = self.r.sim.state();
@@ -1259,7 +1314,11 @@ impl<'a> Climber<'a> {
         let roll = roll && !follow;
         let (qs, feet, body) = self.slide_targets(dxs, body_dx, n, roll)?;
         // Smoothstep in time: the belts and the joints start and stop together.
-        let dur = 1.875 * dist / self.p.slide_speed_m_s;
+        let speed = match self.p.roll_speed_m_s {
+            Some(v) if roll => v,
+            _ => self.p.slide_speed_m_s,
+        };
+        let dur = 1.875 * dist / speed;
         let progress = move |t: f64| {
             let u = (t / dur).clamp(0.0, 1.0);
             (

@@ -105,9 +105,17 @@ pub struct GaitParams {
     /// Peak speed of a rolling or sliding move (m/s).
     #[serde(default = "default_slide_speed")]
     pub slide_speed_m_s: f64,
+    /// Peak belt speed of a roll (all four tracks and the body by the same distance, the
+    /// joints still) (m/s); `None` is [`GaitParams::slide_speed_m_s`].
+    #[serde(default)]
+    pub roll_speed_m_s: Option<f64>,
     /// Gap a rear track's front end keeps from the riser when the Phase 2 roll stops (m).
     #[serde(default = "default_riser_gap")]
     pub riser_gap_m: f64,
+    /// A climbing swing's forward move passes its waypoints without stopping at each (one
+    /// [`crate::trajectory::JointPath`]); false stops at every waypoint.
+    #[serde(default)]
+    pub swing_through: bool,
 }
 
 /// What changes for the rear legs' step-up in Phase 3 of the rolling gait.
@@ -217,6 +225,12 @@ impl GaitParams {
             ("min_supported_track_m", p.min_supported_track_m, 0.0, 1.0),
             ("front_lift_margin_m", p.front_lift_margin_m, -1e-12, 0.2),
             ("slide_speed_m_s", p.slide_speed_m_s, 0.001, 1.0),
+            (
+                "roll_speed_m_s",
+                p.roll_speed_m_s.unwrap_or(p.slide_speed_m_s),
+                0.001,
+                1.0,
+            ),
             ("riser_gap_m", p.riser_gap_m, -1e-12, 0.3),
             (
                 "step_up.lift_margin_m",

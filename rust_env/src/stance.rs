@@ -15,7 +15,7 @@ use crate::gait::GaitParams;
 use crate::kinematics::LegKinematics;
 use crate::sim::{Simulation, State, Termination, N_JOINTS, N_TRACKS};
 use crate::stability::margin_without;
-use crate::trajectory::{JointLimits, JointPoint, JointTrajectory};
+use crate::trajectory::{JointLimits, JointPath, JointPoint, JointTrajectory};
 
 /// Track-tip positions (body frame, m) and track pitches θ2+θ3+θ4 (rad) of the four legs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -244,6 +244,25 @@ impl<'a> MoveRunner<'a> {
             None,
         )?;
         self.targets = *goal;
+        Ok(self.sim.state().clone())
+    }
+
+    /// Move the joint targets through `goals` in order, stopping only at the last (a
+    /// [`JointPath`] under the acceleration limit), then hold for `settle_s`.
+    pub fn move_through(&mut self, goals: &[[f64; N_JOINTS]], settle_s: f64) -> Result<State> {
+        let Some(last) = goals.last() else {
+            return Ok(self.sim.state().clone());
+        };
+        let points: Vec<Vec<f64>> = std::iter::once(self.targets.to_vec())
+            .chain(goals.iter().map(|g| g.to_vec()))
+            .collect();
+        let path = JointPath::through(&points, self.max_joint_acc, 0.05)?;
+        self.run_for(
+            path.duration_s() + settle_s,
+            |t, q| path.positions_at(t, q),
+            None,
+        )?;
+        self.targets = *last;
         Ok(self.sim.state().clone())
     }
 

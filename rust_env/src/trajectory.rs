@@ -338,6 +338,191 @@ impl JointTrajectory {
             *o = q.eval(t).pos;
         }
     }
+
+    /// Largest |θ̈| of any joint.
+    pub fn peak_abs_acc(&self) -> f64 {
+        self.joints
+            .iter()
+            .map(Quintic::peak_abs_acc)
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Several joints through a sequence of waypoints without stopping at the ones between:
+/// one quintic per joint and segment, at rest at the first and last waypoint, passing each
+/// waypoint between at a velocity from its neighbours (a central difference over the two
+/// segments' durations) and zero acceleration, so speed and acceleration are continuous.
+///
+/// The segments' durations are first made proportional to their largest joint move, then
+/// balanced so that every segment reaches the same peak acceleration (the ones starting
+/// and ending at rest need longer), and finally scaled together so that the peak is the
+/// limit: all durations × k scales every speed by 1/k and every acceleration by 1/k².
+/// Compared with a stop at every waypoint (rest-to-rest quintics, the time of each growing
+/// with the square root of its move), a path of n equal parts takes about 1/√n as long.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointPath {
+    /// One trajectory per segment.
+    pub segments: Vec<JointTrajectory>,
+}
+
+impl JointPath {
+    /// The path through `points` (each a position of every joint) under `max_acc`
+    /// (rad/s²); at least `min_duration_s` long.
+    pub fn through(points: &[Vec<f64>], max_acc: f64, min_duration_s: f64) -> Result<Self> {
+        if points.len() < 2 {
+            return Err(Error::invalid(
+                "points",
+                format!("need at least 2 waypoints, got {}", points.len()),
+            ));
+        }
+        let n_joints = points[0].len();
+        if let Some(p) = points.iter().find(|p| p.len() != n_joints) {
+            return Err(Error::invalid(
+                "points",
+                format!(
+                    "expected {n_joints} joints in every waypoint, got {}",
+                    p.len()
+                ),
+            ));
+        }
+        if let Some(v) = points.iter().flatten().find(|v| !v.is_finite()) {
+            return Err(Error::invalid("points", format!("must be finite, got {v}")));
+        }
+        if !(max_acc.is_finite() && max_acc > 0.0) {
+            return Err(Error::invalid(
+                "max_acc",
+                format!("must be > 0, got {max_acc}"),
+            ));
+        }
+        if !(min_duration_s.is_finite() && min_duration_s > 0.0) {
+            return Err(Error::invalid(
+                "min_duration_s",
+                format!("must be > 0, got {min_duration_s}"),
+            ));
+        }
+        let n_seg = points.len() - 1;
+        let span = |i: usize| {
+            points[i]
+                .iter()
+                .zip(&points[i + 1])
+                .map(|(a, b)| (b - a).abs())
+                .fold(0.0, f64::max)
+        };
+        let longest = (0..n_seg).map(span).fold(0.0, f64::max);
+        if longest == 0.0 {
+            // Nothing moves: hold for the shortest duration.
+            let rest: Vec<JointPoint> = points[0].iter().map(|&q| JointPoint::at_rest(q)).collect();
+            let seg = JointTrajectory::with_limits(
+                &rest,
+                &rest,
+                JointLimits {
+                    max_acc: Some(max_acc),
+                    max_vel: None,
+                },
+                min_duration_s,
+            )?;
+            return Ok(JointPath {
+                segments: vec![seg],
+            });
+        }
+        // A segment that barely moves still gets a little time (its neighbours set its
+        // speed through it).
+        let mut tau: Vec<f64> = (0..n_seg).map(|i| span(i).max(1e-3 * longest)).collect();
+        let mut path = Self::build(points, &tau)?;
+        for _ in 0..30 {
+            let peaks: Vec<f64> = path
+                .segments
+                .iter()
+                .map(JointTrajectory::peak_abs_acc)
+                .collect();
+            let top = peaks.iter().copied().fold(0.0, f64::max);
+            // Shorten the segments below the top peak (damped: neighbours are coupled).
+            for (t, p) in tau.iter_mut().zip(&peaks) {
+                *t *= (p / top).max(1e-6).powf(0.25);
+            }
+            path = Self::build(points, &tau)?;
+        }
+        let top = path.peak_abs_acc();
+        let mut k = (top / max_acc).sqrt() * (1.0 + 1e-12);
+        let total: f64 = tau.iter().sum();
+        k = k.max(min_duration_s / total);
+        for t in &mut tau {
+            *t *= k;
+        }
+        Self::build(points, &tau)
+    }
+
+    /// The quintics through `points` with segment durations `tau`.
+    fn build(points: &[Vec<f64>], tau: &[f64]) -> Result<Self> {
+        let n = points.len() - 1;
+        let vel = |i: usize, j: usize| {
+            if i == 0 || i == n {
+                0.0
+            } else {
+                (points[i + 1][j] - points[i - 1][j]) / (tau[i - 1] + tau[i])
+            }
+        };
+        let segments = (0..n)
+            .map(|i| {
+                let joints = (0..points[i].len())
+                    .map(|j| {
+                        let a = JointPoint {
+                            pos: points[i][j],
+                            vel: vel(i, j),
+                            acc: 0.0,
+                        };
+                        let b = JointPoint {
+                            pos: points[i + 1][j],
+                            vel: vel(i + 1, j),
+                            acc: 0.0,
+                        };
+                        Quintic::new(a, b, tau[i])
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                Ok(JointTrajectory { joints })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(JointPath { segments })
+    }
+
+    /// The whole path's duration (s).
+    pub fn duration_s(&self) -> f64 {
+        self.segments.iter().map(JointTrajectory::duration_s).sum()
+    }
+
+    /// Largest |θ̈| of any joint anywhere on the path.
+    pub fn peak_abs_acc(&self) -> f64 {
+        self.segments
+            .iter()
+            .map(JointTrajectory::peak_abs_acc)
+            .fold(0.0, f64::max)
+    }
+
+    /// Every joint's position at `t` (s from the start; held at the ends), into `out`.
+    pub fn positions_at(&self, t: f64, out: &mut [f64]) {
+        let mut t0 = 0.0;
+        for (i, seg) in self.segments.iter().enumerate() {
+            let d = seg.duration_s();
+            if t <= t0 + d || i + 1 == self.segments.len() {
+                seg.positions_at(t - t0, out);
+                return;
+            }
+            t0 += d;
+        }
+    }
+
+    /// Every joint's position, speed and acceleration at `t` (s from the start).
+    pub fn points_at(&self, t: f64) -> Vec<JointPoint> {
+        let mut t0 = 0.0;
+        for (i, seg) in self.segments.iter().enumerate() {
+            let d = seg.duration_s();
+            if t <= t0 + d || i + 1 == self.segments.len() {
+                return seg.joints.iter().map(|q| q.eval(t - t0)).collect();
+            }
+            t0 += d;
+        }
+        Vec::new()
+    }
 }
 
 #[cfg(test)]
@@ -539,5 +724,118 @@ mod tests {
         assert!(e.to_string().contains("max_vel"), "{e}");
         let e = JointTrajectory::with_limits(&[p], &[p, p], lim, 0.1).unwrap_err();
         assert!(e.to_string().contains("expected 1"), "{e}");
+    }
+
+    fn random_path(rng: &mut ChaCha8Rng, n: usize, joints: usize) -> Vec<Vec<f64>> {
+        let mut q: Vec<f64> = (0..joints).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut pts = vec![q.clone()];
+        for _ in 1..n {
+            for v in &mut q {
+                *v += rng.random_range(-0.3..0.3);
+            }
+            pts.push(q.clone());
+        }
+        pts
+    }
+
+    #[test]
+    fn a_path_passes_its_waypoints_smoothly_within_the_limit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..50 {
+            let n = rng.random_range(2..8);
+            let pts = random_path(&mut rng, n, 4);
+            let amax = rng.random_range(1.0..8.0);
+            let path = JointPath::through(&pts, amax, 0.05).unwrap();
+            assert_eq!(path.segments.len(), n - 1);
+            // Exactly on every waypoint, at rest at both ends.
+            let mut t = 0.0;
+            for (i, p) in pts.iter().enumerate() {
+                let here = path.points_at(t);
+                for (q, want) in here.iter().zip(p) {
+                    assert!((q.pos - want).abs() < 1e-12, "waypoint {i}");
+                }
+                if i == 0 || i == n - 1 {
+                    assert!(here
+                        .iter()
+                        .all(|q| q.vel.abs() < 1e-12 && q.acc.abs() < 1e-12));
+                }
+                if i + 1 < n {
+                    t += path.segments[i].duration_s();
+                }
+            }
+            // Speed and acceleration continuous where segments meet.
+            let mut t0 = 0.0;
+            for w in path.segments.windows(2) {
+                t0 += w[0].duration_s();
+                for (a, b) in w[0].joints.iter().zip(&w[1].joints) {
+                    let (ea, sb) = (a.eval(a.duration_s), b.eval(0.0));
+                    assert!((ea.vel - sb.vel).abs() < 1e-12 && (ea.acc - sb.acc).abs() < 1e-12);
+                }
+            }
+            assert!(
+                (t0 + path.segments.last().unwrap().duration_s() - path.duration_s()).abs() < 1e-9
+            );
+            // The limit holds (exact peaks, and sampled) and is reached.
+            let peak = path.peak_abs_acc();
+            assert!(
+                peak <= amax * (1.0 + 1e-9) && peak >= amax * 0.999,
+                "{peak} vs {amax}"
+            );
+            let d = path.duration_s();
+            for k in 0..=2000 {
+                let t = d * k as f64 / 2000.0;
+                for q in path.points_at(t) {
+                    assert!(q.acc.abs() <= amax * (1.0 + 1e-9));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_path_beats_stopping_at_every_waypoint() {
+        // Five equal parts of one straight move: one rest-to-rest move per part takes
+        // √5 as long as the whole move at once; the path takes little more than that.
+        let pts: Vec<Vec<f64>> = (0..=5)
+            .map(|i| vec![0.1 * i as f64, -0.05 * i as f64])
+            .collect();
+        let amax = 3.5;
+        let path = JointPath::through(&pts, amax, 0.05).unwrap();
+        let limits = JointLimits {
+            max_acc: Some(amax),
+            max_vel: None,
+        };
+        let part = |a: f64, b: f64| {
+            Quintic::with_limits(JointPoint::at_rest(a), JointPoint::at_rest(b), limits, 0.05)
+                .unwrap()
+                .duration_s
+        };
+        let stops: f64 = (0..5)
+            .map(|i| part(0.1 * i as f64, 0.1 * (i + 1) as f64))
+            .sum();
+        let once = part(0.0, 0.5);
+        assert!(
+            path.duration_s() < 0.6 * stops,
+            "{} vs {stops}",
+            path.duration_s()
+        );
+        assert!(path.duration_s() > 0.99 * once && path.duration_s() < 1.3 * once);
+        // Two waypoints: the rest-to-rest quintic itself.
+        let two = JointPath::through(&[vec![0.0, 0.0], vec![0.5, -0.25]], amax, 0.05).unwrap();
+        assert!((two.duration_s() - once).abs() < 1e-9 * once);
+    }
+
+    #[test]
+    fn a_bad_path_is_refused_by_name() {
+        let e = JointPath::through(&[vec![0.0]], 1.0, 0.05).unwrap_err();
+        assert!(e.to_string().contains("points"), "{e}");
+        let e = JointPath::through(&[vec![0.0], vec![0.0, 1.0]], 1.0, 0.05).unwrap_err();
+        assert!(e.to_string().contains("joints"), "{e}");
+        let e = JointPath::through(&[vec![0.0], vec![f64::NAN]], 1.0, 0.05).unwrap_err();
+        assert!(e.to_string().contains("finite"), "{e}");
+        let e = JointPath::through(&[vec![0.0], vec![1.0]], 0.0, 0.05).unwrap_err();
+        assert!(e.to_string().contains("max_acc"), "{e}");
+        // Nothing to move: a hold of the shortest duration.
+        let p = JointPath::through(&[vec![0.3], vec![0.3]], 1.0, 0.05).unwrap();
+        assert!((p.duration_s() - 0.05).abs() < 1e-12);
     }
 }
