@@ -1153,64 +1153,45 @@ impl<'a> Climber<'a> {
         // How far the air waypoints are aimed above the path to make up for the sag of a
         // front leg reaching up (see LIFT_LAG_M); zero unless a lift fell short.
         let mut sag = 0.0;
-        // With `swing_through`, the forward move's waypoints after the rise (up to the one
-        // over the foothold) are passed in one move without stopping.
-        let chain = if self.p.swing_through && last >= rise + 3 {
-            rise + 1..last
-        } else {
-            0..0
-        };
-        for (i, p) in path.iter().copied().enumerate() {
-            if chain.contains(&i) && i > chain.start {
-                continue;
-            }
-            if i == chain.start && !chain.is_empty() {
-                let start = self.r.targets;
-                let mut goals = Vec::with_capacity(chain.len());
-                for &pk in &path[chain.clone()] {
-                    feet[leg] = pk;
-                    let q = self.swing_targets(&feet, leg, sag);
-                    // The next waypoint's pose is sought from this one's.
-                    match q {
-                        Ok(q) => {
-                            self.r.targets = q;
-                            goals.push(q);
-                        }
-                        Err(e) => {
-                            self.r.targets = start;
-                            return Err(e);
-                        }
+        for m in self.swing_moves(leg, rise, last) {
+            // The waypoint this move stops at; the poses on the way are each sought from the
+            // one before.
+            let i = m.end - 1;
+            let start = self.r.targets;
+            let mut goals = Vec::with_capacity(m.len());
+            for k in m.clone() {
+                feet[leg] = path[k];
+                self.lift_leg
+                    .set((k < rise && is_front(leg)).then_some(leg));
+                let q = if k < last {
+                    self.swing_targets(&feet, leg, sag)
+                } else {
+                    self.all_targets(&feet, &self.body)
+                };
+                self.lift_leg.set(None);
+                match q {
+                    Ok(q) => {
+                        self.r.targets = q;
+                        goals.push(q);
+                    }
+                    Err(e) => {
+                        self.r.targets = start;
+                        return Err(e);
                     }
                 }
-                self.r.targets = start;
-                self.r.move_through(&goals, self.p.settle_s)?;
-                if self.verbose {
-                    let st = self.r.sim.state();
-                    let t = self.tip_now(leg);
-                    eprintln!(
-                        "      swing {}..{}/{last} through to ({:.3},{:.3}) tip ({:.3},{:.3},{:.3}) margin {:.3} body ({:.3},{:.3},{:.3}) link contact {}",
-                        chain.start, chain.end - 1, feet[leg].x, feet[leg].z, t.x, t.y, t.z, st.stability_margin_m, st.body_pos[0], st.body_pos[1], st.body_pos[2], st.link_contact
-                    );
-                }
-                continue;
             }
-            feet[leg] = p;
-            self.lift_leg
-                .set((i < rise && is_front(leg)).then_some(leg));
-            let q = if i < last {
-                self.swing_targets(&feet, leg, sag)
-            } else {
-                self.all_targets(&feet, &self.body)
-            };
-            self.lift_leg.set(None);
-            let q = q?;
+            self.r.targets = start;
             // Settle only where the leg stops: lifted, risen, over its foothold, down.
             let settle = if i <= rise || i + 2 > last {
                 self.p.settle_s
             } else {
                 0.0
             };
-            self.r.move_joints(&q, settle)?;
+            match goals.as_slice() {
+                [q] => self.r.move_joints(q, settle)?,
+                _ => self.r.move_through(&goals, settle)?,
+            };
+            let p = path[i];
             let low = |c: &Self| {
                 let z = c.tip_now(leg).z;
                 p.z - z > LIFT_LAG_M || (h > c.level_of(leg) + 0.01 && z < h + c.track_r)
@@ -1258,8 +1239,13 @@ impl<'a> Climber<'a> {
             if self.verbose {
                 let st = self.r.sim.state();
                 let t = self.tip_now(leg);
+                let through = if m.len() > 1 {
+                    format!("{}..", m.start)
+                } else {
+                    String::new()
+                };
                 eprintln!(
-                    "      swing {i}/{last} target ({:.3},{:.3}) tip ({:.3},{:.3},{:.3}) margin {:.3} body ({:.3},{:.3},{:.3}) link contact {}",
+                    "      swing {through}{i}/{last} target ({:.3},{:.3}) tip ({:.3},{:.3},{:.3}) margin {:.3} body ({:.3},{:.3},{:.3}) link contact {}",
                     p.x, p.z, t.x, t.y, t.z, st.stability_margin_m, st.body_pos[0], st.body_pos[1], st.body_pos[2], st.link_contact
                 );
             }
@@ -1268,6 +1254,25 @@ impl<'a> Climber<'a> {
         self.lift_failed[leg] = false;
         self.level();
         Ok(true)
+    }
+
+    /// The moves of a swing of `leg` whose rise is waypoint `rise` and touch-down `last`, each
+    /// a range of waypoints passed without stopping and ending where the leg stops: one per
+    /// waypoint; with `swing_through` the lift (its parts and the rise) is one move and the
+    /// forward move up to the waypoint over the foothold another. A rear leg stepping up
+    /// still stops after its first lift part, where a pinned track is caught.
+    fn swing_moves(&self, leg: usize, rise: usize, last: usize) -> Vec<std::ops::Range<usize>> {
+        if !self.p.swing_through {
+            return (0..=last).map(|i| i..i + 1).collect();
+        }
+        let lift_from = usize::from(!is_front(leg) && self.stepping_up()).min(rise);
+        let mut moves: Vec<_> = (0..lift_from).map(|i| i..i + 1).collect();
+        moves.push(lift_from..rise + 1);
+        if last > rise + 1 {
+            moves.push(rise + 1..last);
+        }
+        moves.push(last..last + 1);
+        moves
     }
 
     /// The targets of a swing waypoint before the last: aimed `sag` higher (see
