@@ -34,6 +34,15 @@ rear_slide: true             # ... and the rear tracks close up by sliding on th
 roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)
 slide_speed_m_s: 0.1          # peak belt speed of a rolling or sliding move (ASSUMPTION: half the rolling speed of roll.yaml; the legs follow the belts)
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
+# Faster-gait options (session 13), all off: measured in docs/results/README.md ("A faster gait").
+# On together (roll_speed_m_s 0.2) they climb 1 h_t in 40.9 s, 2 h_t in 43.3 s and 3 h_t in 51.6 s
+# (off: 52.8, 57.5, 64.4 s; the paper: 36, 41, 41.45 s), but lose 3.2 h_t, 4 of the 84 staircases
+# (both 3-step 1 h_t staircases the tests climb among them) and some randomised robots, so the
+# default gait keeps them off until the planner is made robust to the faster motion.
+swing_through: false         # a swing passes its lift waypoints in one move and its forward waypoints in another (trajectory::JointPath: quintic segments with continuous speed and acceleration) instead of stopping at each
+retry_short_lifts: false     # a rear step-up whose measured margin falls short after the body shift is planned again (Phase 3 tries a few plans) instead of ending the climb
+rear_lift_relief: false      # a rear lift outside Phase 3 with no plan for its full lift_margin_m is planned with less, as a front lift is (front_lift_margin_m)
+# roll_speed_m_s: 0.2        # peak belt speed of a roll (all four tracks together, the joints still); unset, a roll runs at slide_speed_m_s
 # Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS). The body stands body_ahead_m past the
 # riser with the front tips front_reach_m ahead of it, at step_up.body_height_m over its supports, and the
 # first rear track lands foot_y_m from the centre line. Tuned in session 8 (docs/results/README.md): a

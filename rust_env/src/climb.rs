@@ -807,7 +807,7 @@ impl<'a> Climber<'a> {
         } else if self.stepping_up() {
             self.p.step_up.lift_margin_m
         } else {
-            self.p.lift_margin_m
+            self.p.lift_margin_m * self.front_relief.get()
         }
     }
 
@@ -1038,7 +1038,7 @@ impl<'a> Climber<'a> {
         // A front lift plans with its full buffer over the minimum margin first; only when
         // no foothold and body position give it, with less (the measured margin must still
         // reach the minimum before the lift).
-        let reliefs: &[f64] = if is_front(leg) {
+        let reliefs: &[f64] = if is_front(leg) || (self.p.rear_lift_relief && !self.stepping_up()) {
             &FRONT_LIFT_RELIEF
         } else {
             &[1.0]
@@ -1130,14 +1130,18 @@ impl<'a> Climber<'a> {
         }
         let now = crate::stance::margin_without_leg(self.r.sim.state(), leg);
         if now < need {
-            return Err(Error::invalid(
-                "gait",
-                format!(
-                    "refusing to lift leg {name}: the other legs' stability margin is {now:.4} m, \
-                     below the minimum {need:.4} m, and no body shift within {:.3} m raises it",
-                    self.p.max_body_shift_m
-                ),
-            ));
+            let why = format!(
+                "refusing to lift leg {name}: the other legs' stability margin is {now:.4} m, \
+                 below the minimum {need:.4} m, and no body shift within {:.3} m raises it",
+                self.p.max_body_shift_m
+            );
+            if self.p.retry_short_lifts && !is_front(leg) && self.stepping_up() {
+                // Phase 3 plans the step-up again from where the robot now stands (a few
+                // times, then gives up with this reason).
+                self.why.borrow_mut()[leg] = why;
+                return Ok(false);
+            }
+            return Err(Error::invalid("gait", why));
         }
         let (x1, h) = (plan.0, plan.1);
         // The planted tracks may have crept during the shift: the others must still hold.

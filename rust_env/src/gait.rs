@@ -116,6 +116,16 @@ pub struct GaitParams {
     /// [`crate::trajectory::JointPath`]); false stops at every waypoint.
     #[serde(default)]
     pub swing_through: bool,
+    /// A rear leg's step-up whose measured margin falls short after the body shift is
+    /// planned again from where the robot stands (Phase 3 tries a few plans), instead of
+    /// ending the climb at once; the lift is refused either way.
+    #[serde(default)]
+    pub retry_short_lifts: bool,
+    /// A rear lift outside Phase 3 that no foothold and body position give its full
+    /// `lift_margin_m` is planned with less, as a front lift is (the measured margin must
+    /// still reach `min_stability_margin_m`).
+    #[serde(default)]
+    pub rear_lift_relief: bool,
 }
 
 /// What changes for the rear legs' step-up in Phase 3 of the rolling gait.

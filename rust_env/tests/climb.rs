@@ -152,6 +152,66 @@ fn the_gait_climbs_a_3_2_ht_step_with_staggered_front_tracks() {
     assert_climbs(3.2);
 }
 
+/// The faster-gait options (session 13, off by default: `configs/gait/climb.yaml`): a swing
+/// passing its waypoints without stopping (`swing_through`), rolls at the rolling speed and
+/// re-planned short rear lifts climb 1 h_t in under 85 % of the default gait's time, with
+/// the same safety (positive margin at every step, no body contact, every track on the tread).
+#[test]
+fn the_faster_gait_options_climb_1_ht_sooner_and_as_safely() {
+    let mut fast = gait();
+    fast.swing_through = true;
+    fast.roll_speed_m_s = Some(0.2);
+    fast.retry_short_lifts = true;
+    let base = run_climb(&mut step_sim(1.0), &gait(), 20).unwrap();
+    let mut sim = step_sim(1.0);
+    let rep = run_climb(&mut sim, &fast, 20).unwrap();
+    assert!(rep.success, "the climb failed: {:?}", rep.failure);
+    assert_safe(&rep);
+    assert!(
+        rep.time_s < 0.85 * base.time_s,
+        "{} s with the options, {} s without",
+        rep.time_s,
+        base.time_s
+    );
+    for (leg, zs) in contact_heights(&sim).iter().enumerate() {
+        assert!(
+            !zs.is_empty() && zs.iter().all(|&z| z > 0.09),
+            "leg {leg}: {zs:?}"
+        );
+    }
+}
+
+/// With the faster options the 3-step 1 h_t staircase on 0.6 m treads stalls at its second
+/// step: no rear foothold and body position give a rear lift its full `lift_margin_m` on the
+/// short tread. `rear_lift_relief` plans such a lift with less, as front lifts are, and the
+/// staircase is climbed safely.
+#[test]
+fn rear_lift_relief_lets_the_faster_gait_climb_a_short_tread_staircase() {
+    let stairs = StairsSpec {
+        rise_ht: 1.0,
+        n_steps: 3,
+        tread_m: 0.6,
+        ..Default::default()
+    };
+    let mut fast = gait();
+    fast.swing_through = true;
+    fast.roll_speed_m_s = Some(0.2);
+    fast.retry_short_lifts = true;
+    let (mut sim, _) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs.clone()).unwrap();
+    let rep = run_climb(&mut sim, &fast, 30).unwrap();
+    assert!(!rep.success);
+    let why = rep.failure.unwrap_or_default();
+    assert!(
+        why.contains("stalled") && why.contains("refusing to lift leg r"),
+        "{why}"
+    );
+    fast.rear_lift_relief = true;
+    let (mut sim, _) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs).unwrap();
+    let rep = run_climb(&mut sim, &fast, 30).unwrap();
+    assert!(rep.success, "the climb failed: {:?}", rep.failure);
+    assert_safe(&rep);
+}
+
 /// 4 h_t does not climb yet (issue 3). Since session 12 the attempt gets through Phases 1
 /// and 2 (the roll stops short of the edge, the rear tracks close up under the body and
 /// stand steeply, the body rises over the edge) and is refused at the first rear lift of
