@@ -36,9 +36,11 @@ slide_speed_m_s: 0.1          # peak belt speed of a rolling or sliding move (AS
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
 # Faster-gait options (session 13), all off: measured in docs/results/README.md ("A faster gait").
 # On together (roll_speed_m_s 0.2) they climb 1 h_t in 40.9 s, 2 h_t in 43.3 s and 3 h_t in 51.6 s
-# (off: 52.8, 57.5, 64.4 s; the paper: 36, 41, 41.45 s), but lose 3.2 h_t, 4 of the 84 staircases
-# (both 3-step 1 h_t staircases the tests climb among them) and some randomised robots, so the
-# default gait keeps them off until the planner is made robust to the faster motion.
+# (off: 52.8, 57.5, 64.4 s; the paper: 36, 41, 41.45 s), but lose 3.2 h_t, 56 instead of 58 of
+# the 84 staircases reach the top (the 3-step 1 h_t staircase on 0.8 m treads that a test
+# climbs is lost: a front leg 4 mm out of reach after the faster roll), and 6 + 7 dipping of 30
+# randomised robots climb 3 h_t (off: 8 + 4), so the default gait keeps them off until the
+# planner is made robust to the faster motion.
 swing_through: false         # a swing passes its lift waypoints in one move and its forward waypoints in another (trajectory::JointPath: quintic segments with continuous speed and acceleration) instead of stopping at each
 retry_short_lifts: false     # a rear step-up whose measured margin falls short after the body shift is planned again (Phase 3 tries a few plans) instead of ending the climb
 rear_lift_relief: false      # a rear lift outside Phase 3 with no plan for its full lift_margin_m is planned with less, as a front lift is (front_lift_margin_m)
