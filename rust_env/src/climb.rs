@@ -767,10 +767,16 @@ impl<'a> Climber<'a> {
     fn move_body(&mut self, x: f64, y: f64) -> Result<f64> {
         let start = self.body;
         let mut last_err = None;
-        for frac in [1.0, 0.75, 0.5, 0.25] {
+        // Nearest the goal first; last, no move at all (at a height from which every leg
+        // reaches, or where it is: a track that slipped may leave no shift toward the goal
+        // in reach).
+        for frac in [1.0, 0.75, 0.5, 0.25, 0.0] {
             let bx = start.x + frac * (x - start.x);
             let by = start.y + frac * (y - start.y);
-            let target = Vector3::new(bx, by, self.body_z_reaching(&self.feet, bx, by));
+            let target = match self.reaching_z(&self.feet, bx, by) {
+                None if frac == 0.0 => start,
+                z => Vector3::new(bx, by, z.unwrap_or_else(|| self.body_z(bx))),
+            };
             match self.all_targets(&self.feet, &target) {
                 Ok(_) => {
                     self.go(self.feet, target, true)?;
@@ -1529,6 +1535,10 @@ impl<'a> Climber<'a> {
                 // Each slide drifts the body sideways (3-4 cm at 3.5 h_t): centre it again.
                 self.centre_body()?;
             }
+            // A roll's tracks may slip unevenly and end out of reach of the planned body
+            // (measured with `roll_speed_m_s` 0.2: the front tracks 1.7 cm apart, one 4 mm
+            // out of reach).
+            self.regain_reach()?;
         }
         let mut dxs = [0.0; 4];
         for &leg in &below {
@@ -1614,7 +1624,10 @@ impl<'a> Climber<'a> {
                         .chain(staggered)
                         .chain(both)
                     {
-                        if self.plan_slid(leg, dxs, lo, hi, lo).is_some() {
+                        // Only a slide that can be carried out (its moves reach).
+                        if self.plan_slid(leg, dxs, lo, hi, lo).is_some()
+                            && self.slide_feasible(dxs, 0.0)
+                        {
                             if self.verbose {
                                 eprintln!("  slide tracks {dxs:+.2?} m for leg {leg}");
                             }
@@ -1695,10 +1708,19 @@ impl<'a> Climber<'a> {
         let y = self.body.y;
         let back = (1..=10).map(|i| -(i as f64) * 0.02);
         let forward = (1..=5).map(|i| i as f64 * 0.02);
-        let found = back.chain(forward).find_map(|dx| {
-            let x = self.body.x + dx;
-            self.reaching_z(&self.feet, x, y)
-                .map(|z| Vector3::new(x, y, z))
+        let along = |c: &Self, dy: f64| {
+            back.clone().chain(forward.clone()).find_map(|dx| {
+                let x = c.body.x + dx;
+                c.reaching_z(&c.feet, x, y + dy)
+                    .map(|z| Vector3::new(x, y + dy, z))
+            })
+        };
+        // Along the centre line first; then, if no shift along it reaches, with the body up
+        // to 3 cm to either side (a track that slipped sideways, measured on staircases).
+        let found = along(self, 0.0).or_else(|| {
+            [0.01, -0.01, 0.02, -0.02, 0.03, -0.03]
+                .into_iter()
+                .find_map(|dy| along(self, dy))
         });
         if let Some(b) = found {
             if self.verbose {
