@@ -3,25 +3,25 @@ source: 'cargo run --release --example walking_table (scripted climb, configs/ga
 points:
 - rise_ht: 0.5
   rise_m: 0.05
-  energy_j_per_m: 576.7588364709137
+  energy_j_per_m: 477.94996727375053
 - rise_ht: 1.0
   rise_m: 0.1
-  energy_j_per_m: 653.8259852670504
+  energy_j_per_m: 542.7387995784177
 - rise_ht: 1.5
   rise_m: 0.15000000000000002
-  energy_j_per_m: 947.3993552811488
+  energy_j_per_m: 672.6129480797952
 - rise_ht: 2.0
   rise_m: 0.2
-  energy_j_per_m: 1053.399048152596
+  energy_j_per_m: 813.6827860945498
 - rise_ht: 2.5
   rise_m: 0.25
-  energy_j_per_m: 1136.5579194921136
+  energy_j_per_m: 961.7819915637643
 - rise_ht: 3.0
   rise_m: 0.30000000000000004
-  energy_j_per_m: 1477.2053758673376
+  energy_j_per_m: 1252.3193821464602
 - rise_ht: 3.5
   rise_m: 0.35000000000000003
-  energy_j_per_m: 1593.9398166443302
+  energy_j_per_m: 1278.236941048622
 - rise_ht: 4.0
   rise_m: 0.4
-  energy_j_per_m: 1508.7099249620292
+  energy_j_per_m: 1403.3833489217664

@@ -32,19 +32,16 @@ front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg ste
 rear_first: true             # Phase 1: walk the rear legs up close before the front legs step up (tuned, see clearance_m: with the rear legs back, a front lift over a riser above 1.3 h_t tilts the body onto the lifting leg)
 rear_slide: true             # ... and the rear tracks close up by sliding on the ground (belt driven, the legs following, the front tracks planted) instead of stepping 4 times (session 9: at the old acceleration limit 3.0, 1 h_t in 55.5 s instead of 73.0 s, and 30 of 30 randomised robots at 2 h_t instead of 23; docs/results/README.md)
 roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)
-slide_speed_m_s: 0.1          # peak belt speed of a rolling or sliding move (ASSUMPTION: half the rolling speed of roll.yaml; the legs follow the belts)
+slide_speed_m_s: 0.1          # peak belt speed of a sliding move, the legs following the belts (ASSUMPTION: half the rolling speed of roll.yaml); a roll has roll_speed_m_s
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
-# Faster-gait options (session 13), all off: measured in docs/results/README.md ("A faster gait").
-# On together (roll_speed_m_s 0.2) they climb 1 h_t in 40.9 s, 2 h_t in 43.3 s and 3 h_t in 51.6 s
-# (off: 52.8, 57.5, 64.4 s; the paper: 36, 41, 41.45 s), but lose 3.2 h_t, 56 instead of 58 of
-# the 84 staircases reach the top (the 3-step 1 h_t staircase on 0.8 m treads that a test
-# climbs is lost: a front leg 4 mm out of reach after the faster roll), and 6 + 7 dipping of 30
-# randomised robots climb 3 h_t (off: 8 + 4), so the default gait keeps them off until the
-# planner is made robust to the faster motion.
-swing_through: false         # a swing passes its lift waypoints in one move and its forward waypoints in another (trajectory::JointPath: quintic segments with continuous speed and acceleration) instead of stopping at each
-retry_short_lifts: false     # a rear step-up whose measured margin falls short after the body shift is planned again (Phase 3 tries a few plans) instead of ending the climb
-rear_lift_relief: false      # a rear lift outside Phase 3 with no plan for its full lift_margin_m is planned with less, as a front lift is (front_lift_margin_m)
-# roll_speed_m_s: 0.2        # peak belt speed of a roll (all four tracks together, the joints still); unset, a roll runs at slide_speed_m_s
+# Faster-gait options (session 13), all on: measured in docs/results/README.md ("A faster gait").
+# Together they climb 1 h_t in 40.9 s, 2 h_t in 43.3 s and 3 h_t in 51.6 s (all off: 52.8, 57.5,
+# 64.4 s; the paper: 36, 41, 41.45 s), with 25 of the 28 nominal rises 0.5-3.2 h_t clean (off: 26),
+# 58 of the 84 staircases to the top (off: 62) and about as many randomised robots.
+swing_through: true          # a swing passes its lift waypoints in one move and its forward waypoints in another (trajectory::JointPath: quintic segments with continuous speed and acceleration) instead of stopping at each (1 h_t 45.7 s instead of 52.8 s by itself)
+retry_short_lifts: true      # a rear step-up whose measured margin falls short after the body shift is planned again (Phase 3 tries a few plans) instead of ending the climb (with the faster gait 2.9 h_t met 0.0194 m against 0.02 m)
+rear_lift_relief: true       # a rear lift outside Phase 3 with no plan for its full lift_margin_m is planned with less, as a front lift is (front_lift_margin_m; the faster gait stalled on the 3-step 0.6 m-tread staircase without it)
+roll_speed_m_s: 0.2          # peak belt speed of a roll (all four tracks together, the joints still): roll.yaml's rolling speed (ASSUMPTION; unset, a roll runs at slide_speed_m_s; 0.15 kept 3 h_t from climbing)
 # Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS). The body stands body_ahead_m past the
 # riser with the front tips front_reach_m ahead of it, at step_up.body_height_m over its supports, and the
 # first rear track lands foot_y_m from the centre line. Tuned in session 8 (docs/results/README.md): a

@@ -76,8 +76,9 @@ fn assert_climbs_in(rise_ht: f64, mut sim: Simulation) {
         );
     }
     // Phase 1, then 2, then 3, each for a while; the body ends over the tread.
+    // Every phase took place (Phase 2, a roll at 0.2 m/s, is the shortest: about 5 s).
     assert!(
-        rep.phase_time_s.iter().all(|&t| t > 5.0),
+        rep.phase_time_s.iter().all(|&t| t > 2.0),
         "{:?}",
         rep.phase_time_s
     );
@@ -152,17 +153,25 @@ fn the_gait_climbs_a_3_2_ht_step_with_staggered_front_tracks() {
     assert_climbs(3.2);
 }
 
-/// The faster-gait options (session 13, off by default: `configs/gait/climb.yaml`): a swing
-/// passing its waypoints without stopping (`swing_through`), rolls at the rolling speed and
-/// re-planned short rear lifts climb 1 h_t in under 85 % of the default gait's time, with
-/// the same safety (positive margin at every step, no body contact, every track on the tread).
+/// The faster-gait options (session 13, on in `configs/gait/climb.yaml`): a swing passing
+/// its waypoints without stopping (`swing_through`), rolls at the rolling speed, and
+/// re-planned short rear lifts climb 1 h_t in under 85 % of the time the gait takes with
+/// them off, with the same safety (positive margin at every step, no body contact, every
+/// track on the tread).
 #[test]
 fn the_faster_gait_options_climb_1_ht_sooner_and_as_safely() {
-    let mut fast = gait();
-    fast.swing_through = true;
-    fast.roll_speed_m_s = Some(0.2);
-    fast.retry_short_lifts = true;
-    let base = run_climb(&mut step_sim(1.0), &gait(), 20).unwrap();
+    let fast = gait();
+    assert!(fast.swing_through && fast.retry_short_lifts && fast.rear_lift_relief);
+    assert!(fast
+        .roll_speed_m_s
+        .is_some_and(|v| v > fast.slide_speed_m_s));
+    let mut slow = gait();
+    slow.swing_through = false;
+    slow.roll_speed_m_s = None;
+    slow.retry_short_lifts = false;
+    slow.rear_lift_relief = false;
+    let base = run_climb(&mut step_sim(1.0), &slow, 20).unwrap();
+    assert!(base.success, "{:?}", base.failure);
     let mut sim = step_sim(1.0);
     let rep = run_climb(&mut sim, &fast, 20).unwrap();
     assert!(rep.success, "the climb failed: {:?}", rep.failure);
@@ -181,10 +190,10 @@ fn the_faster_gait_options_climb_1_ht_sooner_and_as_safely() {
     }
 }
 
-/// With the faster options the 3-step 1 h_t staircase on 0.6 m treads stalls at its second
-/// step: no rear foothold and body position give a rear lift its full `lift_margin_m` on the
-/// short tread. `rear_lift_relief` plans such a lift with less, as front lifts are, and the
-/// staircase is climbed safely.
+/// With the faster options but not `rear_lift_relief`, the 3-step 1 h_t staircase on 0.6 m
+/// treads stalls at its second step: no rear foothold and body position give a rear lift
+/// its full `lift_margin_m` on the short tread. With it (the default) such a lift is planned
+/// with less, as front lifts are, and the staircase is climbed safely.
 #[test]
 fn rear_lift_relief_lets_the_faster_gait_climb_a_short_tread_staircase() {
     let stairs = StairsSpec {
@@ -193,23 +202,21 @@ fn rear_lift_relief_lets_the_faster_gait_climb_a_short_tread_staircase() {
         tread_m: 0.6,
         ..Default::default()
     };
-    let mut fast = gait();
-    fast.swing_through = true;
-    fast.roll_speed_m_s = Some(0.2);
-    fast.retry_short_lifts = true;
+    let mut g = gait();
+    assert!(g.rear_lift_relief);
     let (mut sim, _) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs.clone()).unwrap();
-    let rep = run_climb(&mut sim, &fast, 30).unwrap();
+    let rep = run_climb(&mut sim, &g, 30).unwrap();
+    assert!(rep.success, "the climb failed: {:?}", rep.failure);
+    assert_safe(&rep);
+    g.rear_lift_relief = false;
+    let (mut sim, _) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs).unwrap();
+    let rep = run_climb(&mut sim, &g, 30).unwrap();
     assert!(!rep.success);
     let why = rep.failure.unwrap_or_default();
     assert!(
         why.contains("stalled") && why.contains("refusing to lift leg r"),
         "{why}"
     );
-    fast.rear_lift_relief = true;
-    let (mut sim, _) = stairs_climb_setup(CONFIG_DIR.as_ref(), stairs).unwrap();
-    let rep = run_climb(&mut sim, &fast, 30).unwrap();
-    assert!(rep.success, "the climb failed: {:?}", rep.failure);
-    assert_safe(&rep);
 }
 
 /// 4 h_t does not climb yet (issue 3). Since session 12 the attempt gets through Phases 1
