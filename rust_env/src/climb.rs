@@ -69,24 +69,26 @@
 //! is planned again; a rear lift onto the step whose track stays pinned while the body slides
 //! back (`REAR_LIFT_MIN_M`) is called off too, and planned again with the body lowest first.
 //!
-//! STATUS: the whole climb of one step works from 0.5 to 2.1 h_t, every rise with a positive
-//! margin at every control step and no body contact (1 h_t: 52.8 s, 2 h_t: 57.5 s, margins of
-//! at least 0.023 and 0.025 m), with session 8's step-up values and session 9's rear slide
-//! (`configs/gait/climb.yaml`). Under the environments' domain randomisation (friction
-//! 0.8-1.2, masses and motor constants 0.9-1.1) 30 of 30 random robots climb 1, 1.5 and 2 h_t,
-//! and all 45 corners of 0.6-1 h_t (docs/results/README.md). With steep rear tracks in the
-//! step-up (session 10) 2.2-2.8 h_t and 3 h_t climb too (3 h_t: 64.4 s, margin 0.021 m), and
-//! 3.2 h_t with staggered front tracks (session 12), but 2.9, 3.3 h_t and up fail in Phase 3
-//! (a rear lift finds no body position that both gives it its margin and keeps every leg in
-//! reach; 4 h_t at its first rear lift, since session 12; before, at Phase 3's start), 3.1 h_t
-//! dips below zero margin, and only 12 of 30 random robots reach the top of 3 h_t.
-//! `examples/stance_scan.rs` finds static stances for both rear lifts at 4 h_t with
-//! margins of 0.12-0.2 m (staggered front tracks, the lifting rear track near the riser, legs
-//! near full reach): the planner does not reach them. A staircase is climbed one step
-//! at a time (`Climber::next_step`): three 1 h_t steps of the default 0.6 m treads (since
-//! session 11, whose front lifts fall back to the minimum margin: `FRONT_LIFT_RELIEF`) and of
-//! 0.8 m treads, but other treads and rises
-//! fail on some step (docs/results/README.md).
+//! STATUS (session 13, `configs/gait/climb.yaml`): one step of every rise from 0.5 to 3.2 h_t
+//! is climbed with no body contact and a positive margin at every control step but 1.2 h_t,
+//! which dips to −0.006 m (1 h_t: 40.9 s, 2 h_t: 43.3 s, 3 h_t: 51.6 s; margins of at least
+//! 0.021, 0.026 and 0.013 m). Since session 13 a swing passes its waypoints without stopping
+//! (`swing_through`, [`crate::trajectory::JointPath`]), a roll runs at `roll_speed_m_s`, a
+//! Phase 3 rear lift whose measured margin falls short is planned again
+//! (`retry_short_lifts`), and a rear lift may take less than its lift buffer
+//! (`rear_lift_relief`); session 12's slower gait took 52.8, 57.5 and 64.4 s. Rear tracks
+//! stand steeply in the step-up from about 2.2 h_t (session 10), and a rear step-up may
+//! stagger the front tracks (`STAGGERS`, session 12). 3.3 h_t and up fail (4 h_t at its
+//! first rear lift: no body position both gives it its margin and keeps every leg in
+//! reach). Under the environments' domain randomisation (friction 0.8-1.2, masses and motor
+//! constants 0.9-1.1) 30, 28, 28 and 13 of 30 random robots reach the top of 1, 2, 2.5 and
+//! 3 h_t (docs/results/README.md). `examples/stance_scan.rs` finds static stances for both
+//! rear lifts at 4 h_t with margins of 0.12-0.2 m (staggered front tracks, the lifting rear
+//! track near the riser, legs near full reach): the planner does not reach them. A staircase
+//! is climbed one step at a time (`Climber::next_step`): three 1 h_t steps of 0.6 m treads
+//! (front and rear lifts fall back to the minimum margin: `FRONT_LIFT_RELIEF`) and of 0.8 m
+//! treads, but other treads and rises fail on some step (58 of 84 staircases reach the top;
+//! docs/results/README.md).
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
