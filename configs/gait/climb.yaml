@@ -36,8 +36,9 @@ slide_speed_m_s: 0.1          # peak belt speed of a sliding move, the legs foll
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
 # Faster-gait options (session 13), all on: measured in docs/results/README.md ("A faster gait").
 # Together they climb 1 h_t in 40.9 s, 2 h_t in 43.3 s and 3 h_t in 51.6 s (all off: 52.8, 57.5,
-# 64.4 s; the paper: 36, 41, 41.45 s), with 25 of the 28 nominal rises 0.5-3.2 h_t clean (off: 26),
-# 58 of the 84 staircases to the top (off: 62) and about as many randomised robots.
+# 64.4 s; the paper: 36, 41, 41.45 s), with all 28 nominal rises 0.5-3.2 h_t climbed, 1.2 h_t dipping
+# below zero margin (off: 27, 3.1 h_t dipping, 2.9 h_t failing), 58 of the 84 staircases to the top
+# (off: 62) and about as many randomised robots.
 swing_through: true          # a swing passes its lift waypoints in one move and its forward waypoints in another (trajectory::JointPath: quintic segments with continuous speed and acceleration) instead of stopping at each (1 h_t 45.7 s instead of 52.8 s by itself)
 retry_short_lifts: true      # a rear step-up whose measured margin falls short after the body shift is planned again (Phase 3 tries a few plans) instead of ending the climb (with the faster gait 2.9 h_t met 0.0194 m against 0.02 m)
 rear_lift_relief: true       # a rear lift outside Phase 3 with no plan for its full lift_margin_m is planned with less, as a front lift is (front_lift_margin_m; the faster gait stalled on the 3-step 0.6 m-tread staircase without it)

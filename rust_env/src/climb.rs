@@ -781,6 +781,9 @@ impl<'a> Climber<'a> {
             };
             match self.all_targets(&self.feet, &target) {
                 Ok(_) => {
+                    if self.verbose && frac == 0.0 {
+                        eprintln!("  body kept at ({:.3}, {:.3}): no move toward ({x:.3}, {y:.3}) reaches", start.x, start.y);
+                    }
                     self.go(self.feet, target, true)?;
                     return Ok(frac);
                 }
@@ -1061,7 +1064,7 @@ impl<'a> Climber<'a> {
                 n_bodies = n_bodies.max(bodies.len());
                 if let Some(b) = bodies.iter().find(|b| self.swing_reaches(leg, x, h, b)) {
                     if self.verbose && relief < 1.0 {
-                        eprintln!("    leg {leg}: planned with {relief} of the front lift buffer");
+                        eprintln!("    leg {leg}: planned with {relief} of the lift buffer");
                     }
                     return Some((x, h, *b));
                 }

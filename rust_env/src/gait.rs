@@ -102,7 +102,8 @@ pub struct GaitParams {
     /// Phase 3 of the rolling gait ([`GaitParams::roll_phase2`]): the rear legs' step-up.
     #[serde(default)]
     pub step_up: StepUpParams,
-    /// Peak speed of a rolling or sliding move (m/s).
+    /// Peak belt speed of a sliding move, the legs following the belts (m/s); a roll with
+    /// the joints still runs at [`GaitParams::roll_speed_m_s`] when that is set.
     #[serde(default = "default_slide_speed")]
     pub slide_speed_m_s: f64,
     /// Peak belt speed of a roll (all four tracks and the body by the same distance, the
@@ -112,8 +113,10 @@ pub struct GaitParams {
     /// Gap a rear track's front end keeps from the riser when the Phase 2 roll stops (m).
     #[serde(default = "default_riser_gap")]
     pub riser_gap_m: f64,
-    /// A climbing swing's forward move passes its waypoints without stopping at each (one
-    /// [`crate::trajectory::JointPath`]); false stops at every waypoint.
+    /// A climbing swing passes its waypoints without stopping at each: its lift (the lift's
+    /// parts and the rise; a rear leg stepping up still stops after its first part) is one
+    /// [`crate::trajectory::JointPath`] and its forward move another; false stops at every
+    /// waypoint.
     #[serde(default)]
     pub swing_through: bool,
     /// A rear leg's step-up whose measured margin falls short after the body shift is

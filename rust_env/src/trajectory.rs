@@ -354,9 +354,9 @@ impl JointTrajectory {
 /// segments' durations) and zero acceleration, so speed and acceleration are continuous.
 ///
 /// The segments' durations are first made proportional to their largest joint move, then
-/// balanced so that every segment reaches the same peak acceleration (the ones starting
-/// and ending at rest need longer), and finally scaled together so that the peak is the
-/// limit: all durations × k scales every speed by 1/k and every acceleration by 1/k².
+/// balanced (30 damped passes) toward every moving segment reaching the same peak
+/// acceleration (the ones starting and ending at rest need longer), and finally scaled
+/// together so that the peak is the limit: all durations × k scales every speed by 1/k and every acceleration by 1/k².
 /// Compared with a stop at every waypoint (rest-to-rest quintics, the time of each growing
 /// with the square root of its move), a path of n equal parts takes about 1/√n as long.
 #[derive(Clone, Debug, PartialEq)]
@@ -376,6 +376,9 @@ impl JointPath {
             ));
         }
         let n_joints = points[0].len();
+        if n_joints == 0 {
+            return Err(Error::invalid("points", "need at least one joint"));
+        }
         if let Some(p) = points.iter().find(|p| p.len() != n_joints) {
             return Err(Error::invalid(
                 "points",
@@ -437,8 +440,11 @@ impl JointPath {
                 .collect();
             let top = peaks.iter().copied().fold(0.0, f64::max);
             // Shorten the segments below the top peak (damped: neighbours are coupled).
+            // A segment that does not move at all (zero peak) keeps its time.
             for (t, p) in tau.iter_mut().zip(&peaks) {
-                *t *= (p / top).max(1e-6).powf(0.25);
+                if *p > 0.0 {
+                    *t *= (p / top).powf(0.25);
+                }
             }
             path = Self::build(points, &tau)?;
         }
@@ -455,6 +461,10 @@ impl JointPath {
     /// The quintics through `points` with segment durations `tau`.
     fn build(points: &[Vec<f64>], tau: &[f64]) -> Result<Self> {
         let n = points.len() - 1;
+        // A joint passes a waypoint at the central difference of its neighbours. Where it
+        // turns back or stops there it may overshoot the waypoint a little (bounded in the
+        // tests); limiting the speeds as monotone interpolation does was tried and changed
+        // which climbs succeed (session 13: 2.8-3.2 h_t failed).
         let vel = |i: usize, j: usize| {
             if i == 0 || i == n {
                 0.0
@@ -792,6 +802,66 @@ mod tests {
     }
 
     #[test]
+    fn a_path_overshoots_its_waypoints_little() {
+        // Joints that turn back, stop (a repeated waypoint) or change pace between waypoints
+        // overshoot a segment's end positions by less than a quarter of the largest step of
+        // that segment and its neighbours (measured: 0.18), and the positions are continuous
+        // in value and slope across the segments' ends (finite differences of `positions_at`).
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut worst: f64 = 0.0;
+        for _ in 0..200 {
+            let n = rng.random_range(3..9);
+            let mut pts = random_path(&mut rng, n, 3);
+            let k = rng.random_range(1..n);
+            pts[k] = pts[k - 1].clone();
+            for p in pts.iter_mut().skip(1) {
+                if rng.random_range(0.0..1.0) < 0.3 {
+                    p[0] *= rng.random_range(0.01..5.0);
+                }
+            }
+            let path = JointPath::through(&pts, 3.5, 0.05).unwrap();
+            let mut t0 = 0.0;
+            let mut out = [0.0; 3];
+            for (i, seg) in path.segments.iter().enumerate() {
+                let d = seg.duration_s();
+                for m in 0..=200 {
+                    path.positions_at(t0 + d * m as f64 / 200.0, &mut out);
+                    for (j, q) in out.iter().enumerate() {
+                        let (a, b) = (pts[i][j].min(pts[i + 1][j]), pts[i][j].max(pts[i + 1][j]));
+                        // The largest step of this segment and its neighbours.
+                        let step = (i.saturating_sub(1)..(i + 2).min(n - 1))
+                            .map(|k| (pts[k + 1][j] - pts[k][j]).abs())
+                            .fold(0.0, f64::max);
+                        let over = (a - q).max(q - b).max(0.0);
+                        worst = worst.max(over / step.max(1e-12));
+                    }
+                }
+                t0 += d;
+                if i + 1 < path.segments.len() {
+                    let h = 1e-6;
+                    let (mut l, mut c, mut r) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+                    path.positions_at(t0 - h, &mut l);
+                    path.positions_at(t0, &mut c);
+                    path.positions_at(t0 + h, &mut r);
+                    for j in 0..3 {
+                        let (sl, sr) = ((c[j] - l[j]) / h, (r[j] - c[j]) / h);
+                        assert!(
+                            (sl - sr).abs() < 1e-4 * (1.0 + sl.abs()),
+                            "slope jumps at {t0}"
+                        );
+                    }
+                }
+            }
+            // Past the end the path holds its last waypoint.
+            path.positions_at(path.duration_s() + 1.0, &mut out);
+            for (q, want) in out.iter().zip(&pts[n - 1]) {
+                assert!((q - want).abs() < 1e-12);
+            }
+        }
+        assert!(worst < 0.25, "overshoot {worst} of the neighbouring steps");
+    }
+
+    #[test]
     fn a_path_beats_stopping_at_every_waypoint() {
         // Five equal parts of one straight move: one rest-to-rest move per part takes
         // √5 as long as the whole move at once; the path takes little more than that.
@@ -832,6 +902,8 @@ mod tests {
         assert!(e.to_string().contains("joints"), "{e}");
         let e = JointPath::through(&[vec![0.0], vec![f64::NAN]], 1.0, 0.05).unwrap_err();
         assert!(e.to_string().contains("finite"), "{e}");
+        let e = JointPath::through(&[vec![], vec![]], 1.0, 0.05).unwrap_err();
+        assert!(e.to_string().contains("joint"), "{e}");
         let e = JointPath::through(&[vec![0.0], vec![1.0]], 0.0, 0.05).unwrap_err();
         assert!(e.to_string().contains("max_acc"), "{e}");
         // Nothing to move: a hold of the shortest duration.
