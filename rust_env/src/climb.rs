@@ -136,9 +136,10 @@ const SWING_STEP_M: f64 = 0.05;
 /// Highest lift of a front tip in one joint-space move (m): a joint-space move from the
 /// ground to high above it sweeps the tip forward into the riser, where it catches.
 const LIFT_STEP_M: f64 = 0.2;
-/// Shares of `front_lift_margin_m` a front lift's plan tries in turn: the full buffer, then
+/// Shares of its lift buffer (`front_lift_margin_m`; with `rear_lift_relief`, a rear lift's
+/// `lift_margin_m` outside Phase 3 too) a lift's plan tries in turn: the full buffer, then
 /// less, down to the minimum margin alone (a short stance on a tread, after a step-up, leaves
-/// the body little room to shift back; measured on 2-step staircases of 0.6 m treads).
+/// the body little room to shift; measured on 2-step staircases of 0.6 m treads).
 const FRONT_LIFT_RELIEF: [f64; 2] = [1.0, 0.0];
 /// How far behind the body centre the rear tracks close up when the roll to the riser
 /// stops short (m; [`Climber::roll_within_reach`]): 8.5 cm behind the rear shoulders, whose
