@@ -86,7 +86,7 @@
 //! rear lifts at 4 h_t with margins of 0.12-0.2 m (staggered front tracks, the lifting rear
 //! track near the riser, legs near full reach): the planner does not reach them. A staircase
 //! is climbed one step at a time (`Climber::next_step`): three 1 h_t steps of 0.6 m treads
-//! (front and rear lifts fall back to the minimum margin: `FRONT_LIFT_RELIEF`) and of 0.8 m
+//! (front and rear lifts fall back to the minimum margin: `LIFT_RELIEF`) and of 0.8 m
 //! treads, but other treads and rises fail on some step (58 of 84 staircases reach the top;
 //! docs/results/README.md).
 
@@ -140,7 +140,7 @@ const LIFT_STEP_M: f64 = 0.2;
 /// `lift_margin_m` outside Phase 3 too) a lift's plan tries in turn: the full buffer, then
 /// less, down to the minimum margin alone (a short stance on a tread, after a step-up, leaves
 /// the body little room to shift; measured on 2-step staircases of 0.6 m treads).
-const FRONT_LIFT_RELIEF: [f64; 2] = [1.0, 0.0];
+const LIFT_RELIEF: [f64; 2] = [1.0, 0.0];
 /// How far behind the body centre the rear tracks close up when the roll to the riser
 /// stops short (m; [`Climber::roll_within_reach`]): 8.5 cm behind the rear shoulders, whose
 /// vertical axes a tip must stay 0.149 m from (the legs' lateral offset).
@@ -241,9 +241,10 @@ pub struct Climber<'a> {
     /// set by a step-up stance the rear legs cannot reach lying level, or by a move that
     /// needed a steep pitch, and kept for the rest of the climb.
     steep_rear: std::cell::Cell<bool>,
-    /// Share of `front_lift_margin_m` a front lift plans with: 1, or less once no body
-    /// position gives the full buffer ([`FRONT_LIFT_RELIEF`]; set by [`Climber::plan_step`]).
-    front_relief: std::cell::Cell<f64>,
+    /// Share of its lift buffer a lift plans with (a front lift's `front_lift_margin_m`; with
+    /// `rear_lift_relief`, a rear lift's `lift_margin_m` outside Phase 3): 1, or less once no
+    /// body position gives the full buffer ([`LIFT_RELIEF`]; set by [`Climber::plan_step`]).
+    lift_relief: std::cell::Cell<f64>,
 }
 
 /// A slide's longest move (m), its sub-steps (one per cm, at least one), and whether it is a
@@ -306,7 +307,7 @@ impl<'a> Climber<'a> {
             why: Default::default(),
             contact_shift: std::cell::Cell::new([0.0; 4]),
             steep_rear: std::cell::Cell::new(false),
-            front_relief: std::cell::Cell::new(1.0),
+            lift_relief: std::cell::Cell::new(1.0),
             centre_y: pos.y,
         };
         c.top_z = c.level_past(c.next_riser());
@@ -815,11 +816,11 @@ impl<'a> Climber<'a> {
     /// Predicted margin beyond the minimum aimed for before lifting `leg` (m).
     fn lift_margin(&self, leg: usize) -> f64 {
         if is_front(leg) {
-            self.p.front_lift_margin_m * self.front_relief.get()
+            self.p.front_lift_margin_m * self.lift_relief.get()
         } else if self.stepping_up() {
             self.p.step_up.lift_margin_m
         } else {
-            self.p.lift_margin_m * self.front_relief.get()
+            self.p.lift_margin_m * self.lift_relief.get()
         }
     }
 
@@ -1047,18 +1048,19 @@ impl<'a> Climber<'a> {
             }
             return None;
         }
-        // A front lift plans with its full buffer over the minimum margin first; only when
-        // no foothold and body position give it, with less (the measured margin must still
-        // reach the minimum before the lift).
+        // A front lift (and with `rear_lift_relief` a rear one outside Phase 3) plans with
+        // its full buffer over the minimum margin first; only when no foothold and body
+        // position give it, with less (the measured margin must still reach the minimum
+        // before the lift).
         let reliefs: &[f64] = if is_front(leg) || (self.p.rear_lift_relief && !self.stepping_up()) {
-            &FRONT_LIFT_RELIEF
+            &LIFT_RELIEF
         } else {
             &[1.0]
         };
         let mut n_bodies = 0;
         let mut need = self.p.min_stability_margin_m;
         for &relief in reliefs {
-            self.front_relief.set(relief);
+            self.lift_relief.set(relief);
             need = self.p.min_stability_margin_m + self.lift_margin(leg);
             for &(x, h) in &xs {
                 let bodies = self.body_options(leg, need, x - f.x);
@@ -1072,7 +1074,7 @@ impl<'a> Climber<'a> {
                 self.debug_swing(leg, x, h, cur_level, &bodies);
             }
         }
-        self.front_relief.set(1.0);
+        self.lift_relief.set(1.0);
         let why = if n_bodies == 0 {
             format!(
                 "refusing to lift leg {}: no body shift within {:.3} m (sideways {:.3} m) gives \
@@ -1714,20 +1716,17 @@ impl<'a> Climber<'a> {
         let y = self.body.y;
         let back = (1..=10).map(|i| -(i as f64) * 0.02);
         let forward = (1..=5).map(|i| i as f64 * 0.02);
-        let along = |c: &Self, dy: f64| {
-            back.clone().chain(forward.clone()).find_map(|dx| {
-                let x = c.body.x + dx;
-                c.reaching_z(&c.feet, x, y + dy)
-                    .map(|z| Vector3::new(x, y + dy, z))
-            })
-        };
-        // Along the centre line first; then, if no shift along it reaches, with the body up
+        // Along the body's line first; then, if no shift along it reaches, with the body up
         // to 3 cm to either side (a track that slipped sideways, measured on staircases).
-        let found = along(self, 0.0).or_else(|| {
-            [0.01, -0.01, 0.02, -0.02, 0.03, -0.03]
-                .into_iter()
-                .find_map(|dy| along(self, dy))
-        });
+        let found = [0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03]
+            .into_iter()
+            .find_map(|dy| {
+                back.clone().chain(forward.clone()).find_map(|dx| {
+                    let x = self.body.x + dx;
+                    self.reaching_z(&self.feet, x, y + dy)
+                        .map(|z| Vector3::new(x, y + dy, z))
+                })
+            });
         if let Some(b) = found {
             if self.verbose {
                 eprintln!("  body to {:.3} to reach the tracks", b.x);

@@ -238,13 +238,12 @@ impl<'a> MoveRunner<'a> {
             max_vel: None,
         };
         let traj = JointTrajectory::with_limits(&start, &end, limits, 0.05)?;
-        self.run_for(
+        self.follow(
             traj.duration_s() + settle_s,
             |t, q| traj.positions_at(t, q),
             None,
-        )?;
-        self.targets = *goal;
-        Ok(self.sim.state().clone())
+            goal,
+        )
     }
 
     /// Move the joint targets through `goals` in order, stopping only at the last (a
@@ -257,13 +256,12 @@ impl<'a> MoveRunner<'a> {
             .chain(goals.iter().map(|g| g.to_vec()))
             .collect();
         let path = JointPath::through(&points, self.max_joint_acc, 0.05)?;
-        self.run_for(
+        self.follow(
             path.duration_s() + settle_s,
             |t, q| path.positions_at(t, q),
             None,
-        )?;
-        self.targets = *last;
-        Ok(self.sim.state().clone())
+            last,
+        )
     }
 
     /// Hold the current joint targets for `duration_s`.
@@ -284,7 +282,18 @@ impl<'a> MoveRunner<'a> {
         speeds_at: &SpeedsAt<'_>,
         goal: &[f64; N_JOINTS],
     ) -> Result<State> {
-        self.run_for(duration_s, targets_at, Some(speeds_at))?;
+        self.follow(duration_s, targets_at, Some(speeds_at), goal)
+    }
+
+    /// [`MoveRunner::run_for`], then take `goal` as the targets in force; the state at the end.
+    fn follow(
+        &mut self,
+        duration_s: f64,
+        targets_at: impl Fn(f64, &mut [f64]),
+        speeds_at: Option<&SpeedsAt<'_>>,
+        goal: &[f64; N_JOINTS],
+    ) -> Result<State> {
+        self.run_for(duration_s, targets_at, speeds_at)?;
         self.targets = *goal;
         Ok(self.sim.state().clone())
     }

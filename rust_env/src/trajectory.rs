@@ -508,30 +508,31 @@ impl JointPath {
             .fold(0.0, f64::max)
     }
 
-    /// Every joint's position at `t` (s from the start; held at the ends), into `out`.
-    pub fn positions_at(&self, t: f64, out: &mut [f64]) {
+    /// The segment in force at `t` (s from the start; the last one past the end) and `t`
+    /// in that segment's time.
+    fn segment_at(&self, t: f64) -> (&JointTrajectory, f64) {
         let mut t0 = 0.0;
+        let last = self.segments.len() - 1;
         for (i, seg) in self.segments.iter().enumerate() {
             let d = seg.duration_s();
-            if t <= t0 + d || i + 1 == self.segments.len() {
-                seg.positions_at(t - t0, out);
-                return;
+            if t <= t0 + d || i == last {
+                return (seg, t - t0);
             }
             t0 += d;
         }
+        unreachable!("a path has at least one segment")
+    }
+
+    /// Every joint's position at `t` (s from the start; held at the ends), into `out`.
+    pub fn positions_at(&self, t: f64, out: &mut [f64]) {
+        let (seg, ts) = self.segment_at(t);
+        seg.positions_at(ts, out);
     }
 
     /// Every joint's position, speed and acceleration at `t` (s from the start).
     pub fn points_at(&self, t: f64) -> Vec<JointPoint> {
-        let mut t0 = 0.0;
-        for (i, seg) in self.segments.iter().enumerate() {
-            let d = seg.duration_s();
-            if t <= t0 + d || i + 1 == self.segments.len() {
-                return seg.joints.iter().map(|q| q.eval(t - t0)).collect();
-            }
-            t0 += d;
-        }
-        Vec::new()
+        let (seg, ts) = self.segment_at(t);
+        seg.joints.iter().map(|q| q.eval(ts)).collect()
     }
 }
 
