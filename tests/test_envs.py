@@ -370,3 +370,35 @@ def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
         _obs, _reward, terminated, truncated, info = env.step(action)
         assert not terminated, info
     env.close()
+
+
+def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> None:
+    # Course 10000 rolls about 3.7 m to a block of about 3.5 h_t, beyond the scripted gait
+    # (issue 3); the Fig. 7 rule walks there and the climb gives up. The episode then ends as
+    # a failure instead of holding still until the 150 s limit (the walk, measured in
+    # distance, would never end); with terminate_on_gait_failure off it holds.
+    from cricket_gym.evaluate import fig7_rule
+
+    def run(config: dict, steps: int) -> tuple[int, bool, dict]:
+        env = gym.make("cricket_gym/CricketModeSwitch-v0", config=config)
+        rule = fig7_rule()
+        obs, info = env.reset(seed=10000)
+        n, terminated = 0, False
+        for n in range(1, steps + 1):
+            obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
+            if terminated or truncated:
+                break
+        env.close()
+        return n, terminated, info
+
+    n, terminated, info = run({}, 150)
+    assert terminated, info
+    assert not info["success"]
+    assert info["termination"] == "gait_failure"
+    assert "climb" in info["gait_failure"]
+    assert info["mode"] == 1.0 and info["switches"] >= 1
+    assert info["time_s"] < 40.0, info
+
+    held, terminated, info = run({"terminate_on_gait_failure": False}, n + 20)
+    assert held == n + 20 and not terminated, info
+    assert "climb" in info["gait_failure"]

@@ -14,7 +14,7 @@ randomize:            # domain randomisation, drawn from the reset seed; [1, 1] 
   motor_scale: [1.0, 1.0]      # scales K_t and K_emf of every motor together
 max_tilt_rad: 0.8     # ASSUMPTION: 46 deg of body tilt is a fall (legged_gym ends episodes on base contact; we add tilt)
 terminate_on_body_contact: true
-terminate_on_gait_failure: true   # CricketStairs-v0 (residual): the scripted gait giving up ends the episode as a failure
+terminate_on_gait_failure: true   # CricketStairs-v0 (residual) and CricketModeSwitch-v0 (walking): the scripted gait giving up ends the episode as a failure
 max_cycles: 40        # gait cycles of the scripted climb (a 1 h_t climb uses about 6)
 log_actuators: false  # info["actuator_log"]: tau and theta-dot of every physics step (for checking eq. 8)
 

@@ -35,13 +35,15 @@ class CricketModeSwitchEnv(CricketEnv):
     Rolling posture at the start of the course, settled.
 
     ## Episode End
-    Terminated at the goal (``goal_fraction`` of the course length), on tipping, body contact
-    or a blow-up. Truncated at 150 decisions.
+    Terminated at the goal (``goal_fraction`` of the course length), on tipping, body contact,
+    a blow-up, or (with ``terminate_on_gait_failure``, the default) the walking mode's climb or
+    walk giving up, on the control step after (``info["termination"]`` is ``"gait_failure"``,
+    with the fall penalty; off, the robot holds its posture). Truncated at 150 decisions.
 
     ## Info
     The energy keys, ``period_energy_j``, ``period_distance_m``, ``rolling_energy_per_m``,
-    ``walking_energy_per_m``, ``rise_ahead_m``, ``mode``, ``switches``, ``walk_time_s`` and the
-    reward terms.
+    ``walking_energy_per_m``, ``rise_ahead_m``, ``mode``, ``switches``, ``walk_time_s``, the
+    reward terms, and ``gait_failure`` (why the walking mode gave up) once it has.
 
     ## Arguments
     The shared ones, plus ``decision_period_s`` (None keeps the config's 1 s). ``rise`` is not

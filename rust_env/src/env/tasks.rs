@@ -822,6 +822,8 @@ struct Switcher<'c, 'y> {
     period_d0: f64,
     switches: usize,
     walk_steps: usize,
+    /// Why the walking mode's climb or walk gave up, once it has.
+    gait_failure: Option<String>,
 }
 
 impl Switcher<'_, '_> {
@@ -889,6 +891,9 @@ impl Switcher<'_, '_> {
             ("reward_efficiency", efficiency),
             ("reward_terminal", terminal),
         ]);
+        if let Some(g) = &self.gait_failure {
+            info.text.push(("gait_failure", Some(g.clone())));
+        }
         StepOut {
             obs: self.obs(s),
             reward,
@@ -973,6 +978,7 @@ fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
         period_d0: s.energy.distance_m,
         switches: 0,
         walk_steps: 0,
+        gait_failure: None,
         ctx,
     };
     let first = sw.out(sim.state(), 0.0, false);
@@ -1017,8 +1023,11 @@ fn roll_until_interrupted(
 /// Walk: into the climbing posture; then, while a rise is sensed ahead, the scripted climb
 /// toward the highest level in the scan, and on flat ground (a rise below the rule's
 /// `min_rise_m`) the paper's movement loops, one stride per cycle ([`Gait::walk_cycle`]).
-/// When a climb or a cycle fails, or a climb has nothing to do with a rise still ahead (one
-/// it cannot start on), hold the posture.
+/// When a climb or a cycle fails, the episode ends as a failure (`gait_failure`) on the next
+/// control step, as the stairs task's does (`terminate_on_gait_failure`; off, the robot holds
+/// its posture: neither mode then moves it past the obstacle, and the walk, measured in
+/// distance, never ends). When a climb has nothing to do with a rise still ahead (one it
+/// cannot start on), hold the posture.
 fn walk_until_interrupted(
     sw: &mut Switcher<'_, '_>,
     sim: &mut Simulation,
@@ -1057,8 +1066,15 @@ fn walk_until_interrupted(
         match r {
             Err(e @ Error::Interrupted(_)) => return Err(e),
             Ok(()) if sim.state().time_s > t0 => continue,
-            // Failed, or nothing done: hold.
-            _ => break q,
+            Err(e) => {
+                if sw.ctx.cfg.terminate_on_gait_failure {
+                    sw.tr.fail_next = Some("gait_failure".into());
+                }
+                sw.gait_failure = Some(e.to_string());
+                break q;
+            }
+            // Nothing done: hold.
+            Ok(()) => break q,
         }
     };
     loop {
