@@ -133,13 +133,16 @@ def fig7_rule(factor: float = 1.0, window_s: float = 1.0, walk_m: float = 0.94) 
     rolling energy per metre E_R has exceeded T_R = factor × E_W for ``window_s``, for one
     vehicle length (``walk_m``), then roll again. The defaults are
     ``rust_env/src/mode_switch.rs``'s ``ModeSwitchParams``; this mirrors its state machine on
-    the environment's decision period."""
+    the environment's decision period, except that the vehicle length is measured as forward
+    progress along the course (``info["progress_m"]``), not path length: a climb's body
+    shifts back and forth, and at 3 h_t its path passes 0.94 m with only the front legs up,
+    where rolling again ends in body contact (measured in session 14)."""
     state: dict[str, Any] = {}
 
     def policy(obs: npt.NDArray[np.float32], info: Mapping[str, Any]) -> np.int64:
         if float(info.get("time_s", 0.0)) == 0.0:  # the reset's info: a new episode
             state.update(above_s=0.0, walk_from=None, t=0.0)
-        dist = float(info.get("distance_m", 0.0))
+        dist = float(info.get("progress_m", 0.0))
         if state["walk_from"] is not None:
             if dist - state["walk_from"] < walk_m:
                 return np.int64(1)

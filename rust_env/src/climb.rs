@@ -314,6 +314,36 @@ impl<'a> Climber<'a> {
         Ok(c)
     }
 
+    /// Take each track as resting on the terrain under it (its planned height the surface's
+    /// plus the track radius, less `press_m`), and find the next level again from there: a
+    /// robot that took the climbing posture standing (the mode switch's walk) has sagged
+    /// into it a few centimetres lower than the commanded joint angles put the tracks
+    /// (measured: 2.5 cm after a roll, the commanded tips 2.7 cm below the ground), and would
+    /// otherwise take its own level for a riser.
+    pub fn rest_on_terrain(&mut self) {
+        for f in &mut self.feet {
+            f.z = self.r.sim.terrain().height_at(f.x, f.y) + self.track_r - self.p.press_m;
+        }
+        self.top_z = self.level_past(self.next_riser());
+    }
+
+    /// Roll on the four tracks, the joints still, to where a climb of the stairs task starts:
+    /// the body [`START_BEFORE_RISER_M`] before the next riser (forward or back). The
+    /// climbing posture taken after a stalled roll leaves the front tips about 7 cm further
+    /// from the riser than that, and Phase 1 then ends with the rear legs too far back to
+    /// raise the body over the edge (measured at 3 h_t: body contact in the Phase 2 roll).
+    pub fn roll_to_start(&mut self) -> Result<()> {
+        let level = self.level_of(2).max(self.level_of(3));
+        if let Some(riser) = self.riser_ahead(self.body.x, self.centre_y, level) {
+            let d = riser - START_BEFORE_RISER_M - self.body.x;
+            if d.abs() > 0.01 {
+                self.slide([d; 4], d)?;
+                self.top_z = self.level_past(self.next_riser());
+            }
+        }
+        Ok(())
+    }
+
     /// Start the next step of a staircase, all four tracks on the tread below it. The step-up
     /// leaves a short stance (rear tracks at the riser behind, front tracks just ahead of
     /// them, about 0.47 m tip to tip), from which a front leg cannot lift with its margin: the

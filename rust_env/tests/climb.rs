@@ -1,13 +1,14 @@
 //! The scripted stair-climbing gait (Section III, Fig. 4) on a single step: the whole climb of
 //! a 1 h_t step (and of lower and higher ones) with a positive margin at every control step and
 //! no body contact; a staircase climbed step by step; the refusal of lifts without margin; the
-//! walking-energy table rebuilt by its command. Rises of 2.9 and above 3 h_t do not yet
+//! walking-energy table rebuilt by its command; a robot standing further back rolling to the
+//! climb's start (as the mode switch's walk does). Rises above 3.2 h_t do not yet
 //! succeed (see `docs/results/README.md`).
 mod common;
 use common::*;
 use cricket_env::climb::{
     build_walking_table, run_climb, scale_robot, stairs_climb_setup, stairs_climb_setup_with,
-    ClimbReport,
+    ClimbReport, Climber, SETTLE_STEPS, START_BEFORE_RISER_M,
 };
 use cricket_env::gait::GaitParams;
 use cricket_env::mode_switch::WalkingEnergyTable;
@@ -376,6 +377,44 @@ fn the_gait_climbs_a_three_step_staircase_step_by_step() {
         assert!(
             sim.state().body_pos[0] > top_tread,
             "tread {tread_m} m: the body is not over the top tread"
+        );
+    }
+}
+
+#[test]
+fn a_robot_standing_further_back_rolls_to_the_climbs_start_and_climbs() {
+    // As the mode switch's walk starts a climb: 12 cm further back than the stairs task's
+    // start, the tracks taken as resting on the ground, a roll with the joints still to the
+    // start distance, then the climb.
+    let stairs = StairsSpec {
+        rise_ht: 1.0,
+        ..Default::default()
+    };
+    let start = stairs.run_in_m - START_BEFORE_RISER_M;
+    let (mut sim, g) = stairs_climb_setup_with(CONFIG_DIR.as_ref(), stairs, |_, cfg| {
+        cfg.start_xy_m[0] -= 0.12;
+    })
+    .unwrap();
+    let q0 = sim.state().q_target;
+    for _ in 0..SETTLE_STEPS {
+        sim.step(&q0, &[0.0; 4]).unwrap();
+    }
+    let mut c = Climber::new(&mut sim, g).unwrap();
+    c.rest_on_terrain();
+    c.roll_to_start().unwrap();
+    let x = c.runner().sim.state().body_pos[0];
+    assert!(
+        (x - start).abs() < 0.015,
+        "body at {x:.3} m, the start is {start:.3} m"
+    );
+    c.climb(20).unwrap();
+    assert!(c.runner().min_margin_m > 0.0 && c.runner().body_contact_steps == 0);
+    drop(c);
+    let top = 0.1 - 1e-3;
+    for (leg, hs) in contact_heights(&sim).iter().enumerate() {
+        assert!(
+            !hs.is_empty() && hs.iter().all(|&h| h > top),
+            "leg {leg}: {hs:?}"
         );
     }
 }

@@ -1021,7 +1021,8 @@ fn roll_until_interrupted(
 }
 
 /// Walk: into the climbing posture; then, while a rise is sensed ahead, the scripted climb
-/// toward the highest level in the scan, and on flat ground (a rise below the rule's
+/// toward the highest level in the scan (rolling first, the joints still, to the stairs
+/// task's start distance from the riser, [`Climber::roll_to_start`]), and on flat ground (a rise below the rule's
 /// `min_rise_m`) the paper's movement loops, one stride per cycle ([`Gait::walk_cycle`]).
 /// When a climb or a cycle fails, the episode ends as a failure (`gait_failure`) on the next
 /// control step, as the stairs task's does (`terminate_on_gait_failure`; off, the robot holds
@@ -1060,7 +1061,14 @@ fn walk_until_interrupted(
             let top = ground_under(sim.state()) + rise;
             let mut c = Climber::with_top(sim, gait.clone(), top)?;
             c.set_hook(Box::new(HookRef(&mut *sw)));
-            let out = c.climb(max_cycles).map(|_| ());
+            // The posture was taken standing (after a roll), not spawned as the stairs
+            // task's is: the tracks rest on the ground, and the climb starts from the stairs
+            // task's distance to the riser.
+            c.rest_on_terrain();
+            let out = c
+                .roll_to_start()
+                .and_then(|()| c.climb(max_cycles))
+                .map(|_| ());
             (c.runner().targets, out)
         };
         match r {
