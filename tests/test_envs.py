@@ -397,24 +397,24 @@ def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> No
     assert info["termination"] == "gait_failure"
     assert "climb" in info["gait_failure"]
     assert info["mode"] == 1.0 and info["switches"] >= 1
-    assert info["time_s"] < 40.0, info
+    assert info["time_s"] < 100.0, info  # 66 s: the climb gets to its Phase 3
 
     held, terminated, info = run({"terminate_on_gait_failure": False}, n + 20)
     assert held == n + 20 and not terminated, info
     assert "climb" in info["gait_failure"]
 
 
-def test_the_fig7_rule_rolls_walks_over_a_2_ht_block_and_rolls_on() -> None:
-    # One course: flat ground, then a 3 m deep block of 2 h_t with the goal on it. The rule
-    # rolls, stalls against the block (rolling cannot mount 2 h_t), walks (the scripted climb,
-    # from the stairs task's start distance), and once one vehicle length further on rolls
-    # again to the goal: two switches, no chattering. 3 h_t does not work this way yet (issue
-    # 3: the climbs from a stalled roll fail in Phase 3 or end in body contact).
+def test_the_fig7_rule_rolls_walks_over_a_2_5_ht_block_and_rolls_on() -> None:
+    # One course: flat ground, then a 3 m deep block of 2.5 h_t with the goal on it. The rule
+    # rolls, stalls against the block (rolling cannot mount 2.5 h_t), walks (back off the
+    # edge, then the scripted climb from the stairs task's start distance), and once one
+    # vehicle length further on rolls again to the goal: two switches, no chattering. 3 h_t
+    # does not work this way yet (issue 3: those climbs fail in Phase 3 or end in body contact).
     from cricket_gym.evaluate import fig7_rule
 
     course = {
-        "min_height_ht": 2.0,
-        "max_height_ht": 2.0,
+        "min_height_ht": 2.5,
+        "max_height_ht": 2.5,
         "stairs_probability": 0.0,
         "length_m": 6.0,
         "min_depth_m": 3.0,
@@ -435,5 +435,5 @@ def test_the_fig7_rule_rolls_walks_over_a_2_ht_block_and_rolls_on() -> None:
     first, last = modes.index(1), len(modes) - 1 - modes[::-1].index(1)
     assert modes[:first] == [0] * first and modes[last + 1 :] == [0] * (len(modes) - last - 1)
     assert all(m == 1 for m in modes[first : last + 1]), modes
-    # the walk climbed: it lasted longer than the 2 h_t stairs climb (43 s) takes
+    # the walk climbed: it lasted longer than the 2.5 h_t stairs climb (46 s) takes
     assert 40.0 < info["walk_time_s"] < 90.0, info

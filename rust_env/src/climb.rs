@@ -328,11 +328,20 @@ impl<'a> Climber<'a> {
     }
 
     /// Roll on the four tracks, the joints still, to where a climb of the stairs task starts:
-    /// the body [`START_BEFORE_RISER_M`] before the next riser (forward or back). The
+    /// the body [`START_BEFORE_RISER_M`] before the next riser (forward or back), if all four
+    /// tracks are on one level. The
     /// climbing posture taken after a stalled roll leaves the front tips about 7 cm further
     /// from the riser than that, and Phase 1 then ends with the rear legs too far back to
     /// raise the body over the edge (measured at 3 h_t: body contact in the Phase 2 roll).
     pub fn roll_to_start(&mut self) -> Result<()> {
+        // Only before a climb: with the tracks on different levels one is under way.
+        let levels = (0..4).map(|l| self.level_of(l));
+        let (lo, hi) = levels.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| {
+            (lo.min(z), hi.max(z))
+        });
+        if hi - lo > 0.01 {
+            return Ok(());
+        }
         let level = self.level_of(2).max(self.level_of(3));
         if let Some(riser) = self.riser_ahead(self.body.x, self.centre_y, level) {
             let d = riser - START_BEFORE_RISER_M - self.body.x;

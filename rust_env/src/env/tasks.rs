@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use super::config::{EnvConfig, Task};
 use super::worker::Ctx;
 use super::{Info, StepOut};
-use crate::climb::{stairs_climb_setup_with, Climber, SETTLE_STEPS};
+use crate::climb::{stairs_climb_setup_with, Climber, SETTLE_STEPS, START_BEFORE_RISER_M};
 use crate::config::{RobotConfig, SimConfig};
 use crate::energy::SlidingEnergyWindow;
 use crate::error::{Error, Result};
@@ -993,7 +993,9 @@ fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
         }
         let r = match sw.mode {
             Mode::Roll => roll_until_interrupted(&mut sw, &mut sim, &roll, cfg.roll_speed_m_s),
-            Mode::Walk => walk_until_interrupted(&mut sw, &mut sim, &gait),
+            Mode::Walk => {
+                walk_until_interrupted(&mut sw, &mut sim, &gait, &roll, cfg.roll_speed_m_s)
+            }
         };
         match r {
             Err(Error::Interrupted(_)) if sw.tr.end.is_some() => return sw.ctx.serve_ended(&sim),
@@ -1020,9 +1022,50 @@ fn roll_until_interrupted(
     }
 }
 
-/// Walk: into the climbing posture; then, while a rise is sensed ahead, the scripted climb
-/// toward the highest level in the scan (rolling first, the joints still, to the stairs
-/// task's start distance from the riser, [`Climber::roll_to_start`]), and on flat ground (a rise below the rule's
+/// Before a walk: a roll that stalled with its front tracks dragged up onto a block (the
+/// flippers mount about 1.3 h_t; at 1.5-2 h_t the front pair gets up, the rear pair cannot)
+/// leaves the robot straddling the edge, where the scan ahead sees no rise and the climb
+/// cannot start. Roll back, in the rolling posture, until every track touches one level and
+/// the next riser is at least [`START_BEFORE_RISER_M`] ahead of the body (at most 10 s).
+fn back_off(
+    sw: &mut Switcher<'_, '_>,
+    sim: &mut Simulation,
+    params: &RollParams,
+    speed_m_s: f64,
+    flat: f64,
+) -> Result<()> {
+    let clear = |s: &State, t: &crate::terrain::Terrain| {
+        let (lo, hi) = s
+            .contact_points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[2]), hi.max(p[2]))
+            });
+        let here = ground_under(s);
+        let (x, y) = (s.body_pos[0], s.body_pos[1]);
+        let near = (0..(START_BEFORE_RISER_M / 0.01) as usize)
+            .any(|i| t.height_at(x + i as f64 * 0.01, y) > here + flat);
+        !(hi - lo > flat || near)
+    };
+    if clear(sim.state(), sim.terrain()) {
+        return Ok(());
+    }
+    let mut rc = RollController::new(sim, params.clone(), -speed_m_s)?;
+    for _ in 0..(10.0 / sw.dt).ceil() as usize {
+        let (q, v) = rc.targets(sim)?;
+        sw.control_step(sim, &q, &v)?;
+        rc.observe(sim.state());
+        if clear(sim.state(), sim.terrain()) {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// Walk: (rolling back first from a straddled edge, [`back_off`]) into the climbing
+/// posture; then, while a rise is sensed ahead, the scripted climb toward the highest level
+/// in the scan (rolling first, the joints still, to the stairs task's start distance from the
+/// riser, [`Climber::roll_to_start`]), and on flat ground (a rise below the rule's
 /// `min_rise_m`) the paper's movement loops, one stride per cycle ([`Gait::walk_cycle`]).
 /// When a climb or a cycle fails, the episode ends as a failure (`gait_failure`) on the next
 /// control step, as the stairs task's does (`terminate_on_gait_failure`; off, the robot holds
@@ -1033,8 +1076,11 @@ fn walk_until_interrupted(
     sw: &mut Switcher<'_, '_>,
     sim: &mut Simulation,
     gait: &GaitParams,
+    roll: &RollParams,
+    roll_speed_m_s: f64,
 ) -> Result<()> {
     let flat = crate::mode_switch::ModeSwitchParams::default().min_rise_m;
+    back_off(sw, sim, roll, roll_speed_m_s, flat)?;
     let q_walk = {
         let mut robot = sim.robot_config().clone();
         robot.initial_posture_fl = gait.climb_posture_fl;
