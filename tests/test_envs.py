@@ -376,7 +376,7 @@ def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> No
     # Course 10000 rolls about 3.7 m to a block of about 3.5 h_t, beyond the scripted gait
     # (issue 3); the Fig. 7 rule walks there and the climb gives up. The episode then ends as
     # a failure instead of holding still until the 150 s limit (the walk, measured in
-    # distance, would never end); with terminate_on_gait_failure off it holds.
+    # progress, would never end); with terminate_on_gait_failure off it holds.
     from cricket_gym.evaluate import fig7_rule
 
     def run(config: dict, steps: int) -> tuple[int, bool, dict]:
@@ -432,8 +432,9 @@ def test_the_fig7_rule_rolls_walks_over_a_2_5_ht_block_and_rolls_on() -> None:
     env.close()
     assert terminated and info["success"], info
     assert info["switches"] == 2.0, modes
+    # roll, then one walk, then roll to the goal
     first, last = modes.index(1), len(modes) - 1 - modes[::-1].index(1)
-    assert modes[:first] == [0] * first and modes[last + 1 :] == [0] * (len(modes) - last - 1)
+    assert 0 < first <= last < len(modes) - 1, modes
     assert all(m == 1 for m in modes[first : last + 1]), modes
     # the walk climbed: it lasted longer than the 2.5 h_t stairs climb (46 s) takes
-    assert 40.0 < info["walk_time_s"] < 90.0, info
+    assert 46.0 < info["walk_time_s"] < 90.0, info

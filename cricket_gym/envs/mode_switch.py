@@ -14,7 +14,9 @@ class CricketModeSwitchEnv(CricketEnv):
     drawn from the reset seed (``course`` in ``configs/env/common.yaml``). Every decision
     period (1 s) the agent chooses to roll on the tracks (the rolling controller, which mounts
     rises up to about h_t with its flippers) or to walk (the scripted climbing gait toward the
-    highest level in the scan ahead, or its movement loops on flat ground). The paper's rule (Fig. 7) switches to walking when the
+    highest level in the scan ahead, or its movement loops on flat ground; a walk that starts
+    straddling an edge or near a riser first rolls back, its ``mode`` already 1, and a climb
+    starts by rolling to the stairs task's start distance). The paper's rule (Fig. 7) switches to walking when the
     rolling energy per metre E_R exceeds a threshold on the predicted walking energy E_W; the
     agent sees both and learns its own rule.
 
@@ -37,8 +39,9 @@ class CricketModeSwitchEnv(CricketEnv):
     ## Episode End
     Terminated at the goal (``goal_fraction`` of the course length), on tipping, body contact,
     a blow-up, or (with ``terminate_on_gait_failure``, the default) the walking mode's climb or
-    walk giving up, on the control step after (``info["termination"]`` is ``"gait_failure"``,
-    with the fall penalty; off, the robot holds its posture). Truncated at 150 decisions.
+    walk giving up or doing nothing, on the control step after (``info["termination"]`` is
+    ``"gait_failure"``, with −``failure_penalty``; off, the robot holds its posture).
+    Truncated at 150 decisions.
 
     ## Info
     The energy keys, ``period_energy_j``, ``period_distance_m``, ``rolling_energy_per_m``,

@@ -385,7 +385,9 @@ fn the_gait_climbs_a_three_step_staircase_step_by_step() {
 fn a_robot_standing_further_back_rolls_to_the_climbs_start_and_climbs() {
     // As the mode switch's walk starts a climb: 12 cm further back than the stairs task's
     // start, the tracks taken as resting on the ground, a roll with the joints still to the
-    // start distance, then the climb.
+    // start distance, then the climb. (The robot is spawned in the posture, so the sag that
+    // `rest_on_terrain` is for is not exercised here: the mode-switch tests in
+    // tests/test_envs.py climb after taking the posture standing.)
     let stairs = StairsSpec {
         rise_ht: 1.0,
         ..Default::default()

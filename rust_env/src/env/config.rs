@@ -170,8 +170,9 @@ pub struct EnvConfig {
     pub max_tilt_rad: f64,
     /// Whether body-terrain contact ends the episode.
     pub terminate_on_body_contact: bool,
-    /// Stairs, residual: whether the scripted gait giving up (a refused lift, no reachable
-    /// foothold, a stall) ends the episode as a failure, on the step after.
+    /// Stairs (residual) and the mode switch's walking mode: whether the scripted gait giving
+    /// up (a refused lift, no reachable foothold, a stall) ends the episode as a failure, on
+    /// the step after.
     pub terminate_on_gait_failure: bool,
     /// Gait cycles the scripted climb may use.
     pub max_cycles: usize,

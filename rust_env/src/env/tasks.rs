@@ -791,6 +791,10 @@ impl<H: StepHook> StepHook for HookRef<'_, H> {
 // ---------------------------------------------------------------------------------------
 
 /// Height of the terrain under the body (m), from the body's height above it.
+/// Farthest a walk rolls back before climbing ([`back_off`]): a track length (0.22 m) past
+/// the climb's start distance.
+const BACK_OFF_MAX_M: f64 = 0.22 + START_BEFORE_RISER_M;
+
 fn ground_under(s: &State) -> f64 {
     s.body_pos[2] - s.height_above_terrain_m
 }
@@ -1025,8 +1029,10 @@ fn roll_until_interrupted(
 /// Before a walk: a roll that stalled with its front tracks dragged up onto a block (the
 /// flippers mount about 1.3 h_t; at 1.5-2 h_t the front pair gets up, the rear pair cannot)
 /// leaves the robot straddling the edge, where the scan ahead sees no rise and the climb
-/// cannot start. Roll back, in the rolling posture, until every track touches one level and
-/// the next riser is at least [`START_BEFORE_RISER_M`] ahead of the body (at most 10 s).
+/// cannot start. Roll back, in the rolling posture, while a track contact ahead of the body
+/// is higher than the lowest one (an up-edge straddled) or a riser is within
+/// [`START_BEFORE_RISER_M`] ahead of the body; stop there, on a stall, or after
+/// [`BACK_OFF_MAX_M`] (a staircase's lower steps are not given up).
 fn back_off(
     sw: &mut Switcher<'_, '_>,
     sim: &mut Simulation,
@@ -1035,27 +1041,32 @@ fn back_off(
     flat: f64,
 ) -> Result<()> {
     let clear = |s: &State, t: &crate::terrain::Terrain| {
-        let (lo, hi) = s
+        let (x, y) = (s.body_pos[0], s.body_pos[1]);
+        let lo = s
             .contact_points
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p[2]), hi.max(p[2]))
-            });
+            .fold(f64::INFINITY, |m, p| m.min(p[2]));
+        let straddles = s
+            .contact_points
+            .iter()
+            .any(|p| p[0] > x && p[2] > lo + flat);
         let here = ground_under(s);
-        let (x, y) = (s.body_pos[0], s.body_pos[1]);
         let near = (0..(START_BEFORE_RISER_M / 0.01) as usize)
             .any(|i| t.height_at(x + i as f64 * 0.01, y) > here + flat);
-        !(hi - lo > flat || near)
+        !(straddles || near)
     };
     if clear(sim.state(), sim.terrain()) {
         return Ok(());
     }
+    let x0 = sim.state().body_pos[0];
     let mut rc = RollController::new(sim, params.clone(), -speed_m_s)?;
-    for _ in 0..(10.0 / sw.dt).ceil() as usize {
+    let steps = (BACK_OFF_MAX_M / speed_m_s / sw.dt).ceil() as usize * 2;
+    for _ in 0..steps {
         let (q, v) = rc.targets(sim)?;
         sw.control_step(sim, &q, &v)?;
         rc.observe(sim.state());
-        if clear(sim.state(), sim.terrain()) {
+        let s = sim.state();
+        if clear(s, sim.terrain()) || rc.stalled() || x0 - s.body_pos[0] > BACK_OFF_MAX_M {
             break;
         }
     }
@@ -1069,9 +1080,8 @@ fn back_off(
 /// `min_rise_m`) the paper's movement loops, one stride per cycle ([`Gait::walk_cycle`]).
 /// When a climb or a cycle fails, the episode ends as a failure (`gait_failure`) on the next
 /// control step, as the stairs task's does (`terminate_on_gait_failure`; off, the robot holds
-/// its posture: neither mode then moves it past the obstacle, and the walk, measured in
-/// distance, never ends). When a climb has nothing to do with a rise still ahead (one it
-/// cannot start on), hold the posture.
+/// its posture: neither mode then moves it past the obstacle, and a walk measured in
+/// progress never ends); so does a climb or cycle that does nothing (one it cannot start).
 fn walk_until_interrupted(
     sw: &mut Switcher<'_, '_>,
     sim: &mut Simulation,
@@ -1117,19 +1127,19 @@ fn walk_until_interrupted(
                 .map(|_| ());
             (c.runner().targets, out)
         };
-        match r {
+        let why = match r {
             Err(e @ Error::Interrupted(_)) => return Err(e),
             Ok(()) if sim.state().time_s > t0 => continue,
-            Err(e) => {
-                if sw.ctx.cfg.terminate_on_gait_failure {
-                    sw.tr.fail_next = Some("gait_failure".into());
-                }
-                sw.gait_failure = Some(e.to_string());
-                break q;
-            }
-            // Nothing done: hold.
-            Ok(()) => break q,
+            Err(e) => e.to_string(),
+            // Nothing done (a climb with nothing to do, a rise still ahead): it would do
+            // nothing again.
+            Ok(()) => format!("the walk did nothing with a rise of {rise:.3} m ahead"),
+        };
+        if sw.ctx.cfg.terminate_on_gait_failure {
+            sw.tr.fail_next = Some("gait_failure".into());
         }
+        sw.gait_failure = Some(why);
+        break q;
     };
     loop {
         sw.control_step(sim, &q_last, &[0.0; N_TRACKS])?;
