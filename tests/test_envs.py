@@ -372,26 +372,30 @@ def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
     env.close()
 
 
+def _run_fig7_rule(config: dict, seed: int, steps: int) -> tuple[int, bool, dict, list[int]]:
+    """The Fig. 7 rule on CricketModeSwitch-v0 for at most ``steps`` decisions: the decisions
+    taken, whether the episode terminated, the last info and the mode of every decision."""
+    from cricket_gym.evaluate import fig7_rule
+
+    env = gym.make("cricket_gym/CricketModeSwitch-v0", config=config)
+    rule = fig7_rule()
+    obs, info = env.reset(seed=seed)
+    n, terminated, modes = 0, False, []
+    for n in range(1, steps + 1):
+        obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
+        modes.append(int(info["mode"]))
+        if terminated or truncated:
+            break
+    env.close()
+    return n, terminated, info, modes
+
+
 def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> None:
     # Course 10000 rolls about 3.7 m to a block of about 3.5 h_t, beyond the scripted gait
     # (issue 3); the Fig. 7 rule walks there and the climb gives up. The episode then ends as
     # a failure instead of holding still until the 150 s limit (the walk, measured in
     # progress, would never end); with terminate_on_gait_failure off it holds.
-    from cricket_gym.evaluate import fig7_rule
-
-    def run(config: dict, steps: int) -> tuple[int, bool, dict]:
-        env = gym.make("cricket_gym/CricketModeSwitch-v0", config=config)
-        rule = fig7_rule()
-        obs, info = env.reset(seed=10000)
-        n, terminated = 0, False
-        for n in range(1, steps + 1):
-            obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
-            if terminated or truncated:
-                break
-        env.close()
-        return n, terminated, info
-
-    n, terminated, info = run({}, 150)
+    n, terminated, info, _ = _run_fig7_rule({}, 10000, 150)
     assert terminated, info
     assert not info["success"]
     assert info["termination"] == "gait_failure"
@@ -399,7 +403,7 @@ def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> No
     assert info["mode"] == 1.0 and info["switches"] >= 1
     assert info["time_s"] < 100.0, info  # 66 s: the climb gets to its Phase 3
 
-    held, terminated, info = run({"terminate_on_gait_failure": False}, n + 20)
+    held, terminated, info, _ = _run_fig7_rule({"terminate_on_gait_failure": False}, 10000, n + 20)
     assert held == n + 20 and not terminated, info
     assert "climb" in info["gait_failure"]
 
@@ -410,8 +414,6 @@ def test_the_fig7_rule_rolls_walks_over_a_2_5_ht_block_and_rolls_on() -> None:
     # edge, then the scripted climb from the stairs task's start distance), and once one
     # vehicle length further on rolls again to the goal: two switches, no chattering. 3 h_t
     # does not work this way yet (issue 3: those climbs fail in Phase 3 or end in body contact).
-    from cricket_gym.evaluate import fig7_rule
-
     course = {
         "min_height_ht": 2.5,
         "max_height_ht": 2.5,
@@ -420,16 +422,7 @@ def test_the_fig7_rule_rolls_walks_over_a_2_5_ht_block_and_rolls_on() -> None:
         "min_depth_m": 3.0,
         "max_depth_m": 3.0,
     }
-    env = gym.make("cricket_gym/CricketModeSwitch-v0", config={"course": course})
-    rule = fig7_rule()
-    obs, info = env.reset(seed=1)
-    modes = []
-    for _ in range(150):
-        obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
-        modes.append(int(info["mode"]))
-        if terminated or truncated:
-            break
-    env.close()
+    _, terminated, info, modes = _run_fig7_rule({"course": course}, 1, 150)
     assert terminated and info["success"], info
     assert info["switches"] == 2.0, modes
     # roll, then one walk, then roll to the goal

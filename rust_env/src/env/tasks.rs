@@ -790,11 +790,11 @@ impl<H: StepHook> StepHook for HookRef<'_, H> {
 // CricketModeSwitch-v0
 // ---------------------------------------------------------------------------------------
 
-/// Height of the terrain under the body (m), from the body's height above it.
 /// Farthest a walk rolls back before climbing ([`back_off`]): a track length (0.22 m) past
 /// the climb's start distance.
 const BACK_OFF_MAX_M: f64 = 0.22 + START_BEFORE_RISER_M;
 
+/// Height of the terrain under the body (m), from the body's height above it.
 fn ground_under(s: &State) -> f64 {
     s.body_pos[2] - s.height_above_terrain_m
 }
