@@ -167,6 +167,9 @@ const REAR_SLIP_M: f64 = 0.02;
 const MAX_JOINT_JUMP_RAD: f64 = 1.6;
 /// Largest change of a joint angle in one move of a leg in the air (rad).
 const MAX_AIR_JOINT_JUMP_RAD: f64 = 3.2;
+/// Farthest a planted track's tip may stray mid-move from the straight line between the
+/// move's two ends (m, body frame): see `Climber::check_planted_paths`.
+const PLANTED_SWEEP_M: f64 = 0.05;
 /// Largest change of the yaw joint (θ1) in one move (rad): the leg stays in its plane.
 const MAX_YAW_JUMP_RAD: f64 = 0.5;
 /// How far the wrist stays outboard of the shoulder along x (m).
@@ -709,6 +712,7 @@ impl<'a> Climber<'a> {
     /// Move every leg to `feet` and the body to `body`.
     fn go(&mut self, feet: [Vector3<f64>; 4], body: Vector3<f64>, planted: bool) -> Result<()> {
         let q = self.all_targets(&feet, &body)?;
+        self.check_planted_paths(&q)?;
         self.r.move_joints(&q, self.p.settle_s)?;
         self.feet = feet;
         self.body = body;
@@ -717,6 +721,41 @@ impl<'a> Climber<'a> {
         }
         if self.verbose {
             self.print_state(&body);
+        }
+        Ok(())
+    }
+
+    /// Refuse a body move (all four tracks planted) whose joint blend would swing a planted
+    /// track's tip far off its foothold. A move's joints share one quintic time scaling, so mid-move each leg's
+    /// angles are the straight blend of its two ends; from one IK branch to another that
+    /// blend carries the tip through the air or the ground. The IK's jump limits do not
+    /// exclude it: a rear track overhanging an edge has its tip over the lower level and is
+    /// taken for a leg in the air (measured: a rear leg's θ2 turning 3.0 rad while planted,
+    /// the tip 24-27 cm off its line mid-move, and the robot lurching 14 cm forward and 13 cm
+    /// sideways; nominal climbs stay within 2.5 cm).
+    fn check_planted_paths(&self, goal: &[f64; N_JOINTS]) -> Result<()> {
+        for leg in 0..4 {
+            let k = &self.r.legs.legs[leg];
+            let from = self.leg_targets(leg);
+            let to: [f64; 4] = std::array::from_fn(|j| goal[leg * 4 + j]);
+            let (a, b) = (k.tip_body(&from), k.tip_body(&to));
+            let worst = [0.25, 0.5, 0.75]
+                .iter()
+                .map(|&s| {
+                    let q: [f64; 4] = std::array::from_fn(|j| from[j] + s * (to[j] - from[j]));
+                    (k.tip_body(&q) - (a + (b - a) * s)).norm()
+                })
+                .fold(0.0, f64::max);
+            if worst > PLANTED_SWEEP_M {
+                return Err(Error::invalid(
+                    "climb",
+                    format!(
+                        "refusing a move that swings planted leg {}'s tip {worst:.3} m off its \
+                         path (at most {PLANTED_SWEEP_M} m): joints {from:.2?} -> {to:.2?}",
+                        k.name
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -1764,6 +1803,11 @@ impl<'a> Climber<'a> {
                     let x = self.body.x + dx;
                     self.reaching_z(&self.feet, x, y + dy)
                         .map(|z| Vector3::new(x, y + dy, z))
+                        .filter(|b| {
+                            self.all_targets(&self.feet, b)
+                                .and_then(|q| self.check_planted_paths(&q))
+                                .is_ok()
+                        })
                 })
             });
         if let Some(b) = found {
@@ -2153,4 +2197,26 @@ pub fn build_walking_table(
         }
     ));
     Ok(table)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A blend across IK branches is refused, a small move is not.
+    #[test]
+    fn a_body_move_that_swings_a_planted_track_is_refused() {
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs"));
+        let (mut sim, g) = stairs_climb_setup(dir, StairsSpec::default()).unwrap();
+        let c = Climber::new(&mut sim, g).unwrap();
+        let mut goal = c.r.targets;
+        goal[1] += 0.1;
+        assert!(c.check_planted_paths(&goal).is_ok());
+        goal[1] += 2.4;
+        let e = c.check_planted_paths(&goal).unwrap_err().to_string();
+        assert!(
+            e.contains("planted leg fl") && e.contains("off its path"),
+            "{e}"
+        );
+    }
 }

@@ -420,3 +420,33 @@ fn a_robot_standing_further_back_rolls_to_the_climbs_start_and_climbs() {
         );
     }
 }
+
+/// A heavy, grippy robot (mass × 1.096, friction × 1.074, motors × 1.030: one of the 30
+/// randomised robots) at 3 h_t fails at the second rear lift. Before that, regaining reach
+/// had planned a body move in which the overhanging first rear track's θ2 turned 3.0 rad
+/// while planted: the robot lurched 14 cm forward and 13 cm sideways and the margin went to
+/// −0.028 m. Such a move is now refused (and regaining reach takes another), so whatever the
+/// outcome the margin stays positive and the body stays on its line.
+#[test]
+fn no_body_move_swings_a_planted_track_off_its_foothold() {
+    let stairs = StairsSpec {
+        rise_ht: 3.0,
+        ..Default::default()
+    };
+    let (mut sim, g) = stairs_climb_setup_with(CONFIG_DIR.as_ref(), stairs, |robot, cfg| {
+        scale_robot(robot, cfg, 1.096, 1.074, 1.030)
+    })
+    .unwrap();
+    let rep = run_climb(&mut sim, &g, 20).unwrap();
+    assert!(
+        rep.min_margin_m > 0.0,
+        "margin went to {} ({:?})",
+        rep.min_margin_m,
+        rep.failure
+    );
+    let y = sim.state().body_pos[1];
+    assert!(
+        y.abs() < 0.08,
+        "the body ended {y:.3} m off the centre line"
+    );
+}
