@@ -128,30 +128,50 @@ def constant_policy(action: int) -> Policy:
     return lambda obs, info: np.int64(action)
 
 
-def fig7_rule(factor: float = 1.0, window_s: float = 1.0, walk_m: float = 0.94) -> Policy:
+def fig7_rule(
+    factor: float = 1.0, window_s: float = 1.0, walk_m: float = 0.94, roll_hold_s: float = 3.0
+) -> Policy:
     """The paper's mode-transition rule (Fig. 7) on the mode switch's info: walk when the
     rolling energy per metre E_R has exceeded T_R = factor × E_W for ``window_s``, for one
-    vehicle length (``walk_m``), then roll again. The defaults are
-    ``rust_env/src/mode_switch.rs``'s ``ModeSwitchParams``; this mirrors its state machine on
-    the environment's decision period, except that the vehicle length is measured as forward
-    progress along the course (``info["progress_m"]``), not path length: a climb's body
-    shifts back and forth, and at 3 h_t its path passes 0.94 m with only the front legs up,
-    where rolling again ends in body contact (measured in session 14)."""
+    vehicle length (``walk_m``) or until the obstacle is cleared (``info["obstacle_cleared"]``:
+    the walk's climb has all four tracks on the level it went up to), then roll again.
+
+    ``factor``, ``window_s`` and ``walk_m`` default to ``rust_env/src/mode_switch.rs``'s
+    ``ModeSwitchParams``, and this mirrors its state machine on the environment's decision
+    period, with two differences:
+
+    - the vehicle length is measured as forward progress along the course
+      (``info["progress_m"]``), not path length: a climb's body shifts back and forth, and
+      at 3 h_t its path passes 0.94 m with only the front legs up, where rolling again ends
+      in body contact (measured in session 14);
+    - after a walk, E_R is compared with T_R only once the robot has rolled for
+      ``roll_hold_s`` (ASSUMPTION, measured in session 15): E_R over the first 2 s of
+      rolling includes the change from the climb's stance into the rolling posture (598-602
+      J/m after a 1.5 h_t block, against 478 J/m predicted for walking on the flat top; 417
+      J/m by 3 s), and the rule walked again on the flat top, where the walking loops could
+      not start from that stance. With 1, 2 and 3 s, 2, 2 and 4 of 4 single-block courses at
+      1.5 h_t reached the goal.
+    """
     state: dict[str, Any] = {}
 
     def policy(obs: npt.NDArray[np.float32], info: Mapping[str, Any]) -> np.int64:
-        if float(info.get("time_s", 0.0)) == 0.0:  # the reset's info: a new episode
-            state.update(above_s=0.0, walk_from=None, t=0.0)
+        now = float(info.get("time_s", 0.0))
+        if now == 0.0:  # the reset's info: a new episode
+            state.update(above_s=0.0, walk_from=None, t=0.0, roll_from=-math.inf)
         dist = float(info.get("progress_m", 0.0))
         if state["walk_from"] is not None:
-            if dist - state["walk_from"] < walk_m:
+            cleared = bool(info.get("obstacle_cleared", 0.0))
+            if dist - state["walk_from"] < walk_m and not cleared:
                 return np.int64(1)
-            state.update(walk_from=None, above_s=0.0)
+            # Roll again; E_R is measured afresh from here (this info's is the walk's).
+            state.update(walk_from=None, above_s=0.0, t=now, roll_from=now)
+            return np.int64(0)
         e_r = float(info.get("rolling_energy_per_m", 0.0))
         e_w = float(info.get("walking_energy_per_m", math.inf))
-        period = float(info.get("time_s", 0.0)) - state["t"]
-        state["t"] = float(info.get("time_s", 0.0))
-        state["above_s"] = state["above_s"] + period if e_r > factor * e_w else 0.0
+        period = now - state["t"]
+        state["t"] = now
+        above = e_r > factor * e_w and now - state["roll_from"] > roll_hold_s
+        state["above_s"] = state["above_s"] + period if above else 0.0
         if state["above_s"] >= window_s:
             state["walk_from"] = dist
             return np.int64(1)

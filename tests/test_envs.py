@@ -372,22 +372,26 @@ def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
     env.close()
 
 
-def _run_fig7_rule(config: dict, seed: int, steps: int) -> tuple[int, bool, dict, list[int]]:
+def _run_fig7_rule(
+    config: dict, seed: int, steps: int
+) -> tuple[int, bool, dict, list[int], list[bool]]:
     """The Fig. 7 rule on CricketModeSwitch-v0 for at most ``steps`` decisions: the decisions
-    taken, whether the episode terminated, the last info and the mode of every decision."""
+    taken, whether the episode terminated, the last info, and the mode and
+    ``obstacle_cleared`` of every decision."""
     from cricket_gym.evaluate import fig7_rule
 
     env = gym.make("cricket_gym/CricketModeSwitch-v0", config=config)
     rule = fig7_rule()
     obs, info = env.reset(seed=seed)
-    n, terminated, modes = 0, False, []
+    n, terminated, modes, cleared = 0, False, [], []
     for n in range(1, steps + 1):
         obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
         modes.append(int(info["mode"]))
+        cleared.append(bool(info["obstacle_cleared"]))
         if terminated or truncated:
             break
     env.close()
-    return n, terminated, info, modes
+    return n, terminated, info, modes, cleared
 
 
 def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> None:
@@ -395,7 +399,7 @@ def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> No
     # (issue 3); the Fig. 7 rule walks there and the climb gives up. The episode then ends as
     # a failure instead of holding still until the 150 s limit (the walk, measured in
     # progress, would never end); with terminate_on_gait_failure off it holds.
-    n, terminated, info, _ = _run_fig7_rule({}, 10000, 150)
+    n, terminated, info, _, _ = _run_fig7_rule({}, 10000, 150)
     assert terminated, info
     assert not info["success"]
     assert info["termination"] == "gait_failure"
@@ -403,31 +407,41 @@ def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> No
     assert info["mode"] == 1.0 and info["switches"] >= 1
     assert info["time_s"] < 100.0, info  # 66 s: the climb gets to its Phase 3
 
-    held, terminated, info, _ = _run_fig7_rule({"terminate_on_gait_failure": False}, 10000, n + 20)
+    held, terminated, info, _, _ = _run_fig7_rule(
+        {"terminate_on_gait_failure": False}, 10000, n + 20
+    )
     assert held == n + 20 and not terminated, info
     assert "climb" in info["gait_failure"]
 
 
-def test_the_fig7_rule_rolls_walks_over_a_2_5_ht_block_and_rolls_on() -> None:
-    # One course: flat ground, then a 3 m deep block of 2.5 h_t with the goal on it. The rule
-    # rolls, stalls against the block (rolling cannot mount 2.5 h_t), walks (back off the
-    # edge, then the scripted climb from the stairs task's start distance), and once one
-    # vehicle length further on rolls again to the goal: two switches, no chattering. 3 h_t
-    # does not work this way yet (issue 3: those climbs fail in Phase 3 or end in body contact).
+@pytest.mark.parametrize("rise_ht", [1.5, 2.0, 2.5])
+def test_the_fig7_rule_rolls_walks_over_a_block_until_it_is_cleared_and_rolls_on(
+    rise_ht: float,
+) -> None:
+    # One course: flat ground, then a 3 m deep block with the goal on it. The rule rolls,
+    # stalls against the block (rolling mounts about 1.3 h_t), walks (back off the edge, then
+    # the scripted climb from the stairs task's start distance) until the climb has all four
+    # tracks on the block (obstacle_cleared), and rolls again to the goal: two switches, no
+    # chattering. Before session 15 the walk ended after one vehicle length of progress,
+    # part way through the climb, or walked on over the top, and only 2.5 h_t got through.
+    # 3 h_t does not work this way yet (issue 3: those climbs fail in Phase 3 or end in body
+    # contact).
     course = {
-        "min_height_ht": 2.5,
-        "max_height_ht": 2.5,
+        "min_height_ht": rise_ht,
+        "max_height_ht": rise_ht,
         "stairs_probability": 0.0,
         "length_m": 6.0,
         "min_depth_m": 3.0,
         "max_depth_m": 3.0,
     }
-    _, terminated, info, modes = _run_fig7_rule({"course": course}, 1, 150)
+    _, terminated, info, modes, cleared = _run_fig7_rule({"course": course}, 1, 150)
     assert terminated and info["success"], info
     assert info["switches"] == 2.0, modes
     # roll, then one walk, then roll to the goal
     first, last = modes.index(1), len(modes) - 1 - modes[::-1].index(1)
     assert 0 < first <= last < len(modes) - 1, modes
     assert all(m == 1 for m in modes[first : last + 1]), modes
-    # the walk climbed: it lasted longer than the 2.5 h_t stairs climb (46 s) takes
-    assert 46.0 < info["walk_time_s"] < 90.0, info
+    # the walk ended on the decision that saw the obstacle cleared
+    assert [i for i, c in enumerate(cleared) if c] == [last], cleared
+    # the walk climbed: longer than a 1 h_t stairs climb (41 s), shorter than the limit
+    assert 41.0 < info["walk_time_s"] < 90.0, info

@@ -407,7 +407,7 @@ impl<'a> Climber<'a> {
     }
 
     /// Whether all four tracks rest on the climb's goal level (the last tread).
-    fn at_goal(&self) -> bool {
+    pub fn at_goal(&self) -> bool {
         self.top_z >= self.goal_z - 1e-6 && (0..4).all(|l| self.on_top(l))
     }
 

@@ -828,6 +828,9 @@ struct Switcher<'c, 'y> {
     walk_steps: usize,
     /// Why the walking mode's climb or walk gave up, once it has.
     gait_failure: Option<String>,
+    /// Whether the present walk has climbed its obstacle: all four tracks on the level the
+    /// climb went up to (Fig. 7's "until the obstacle is cleared"; reset when a walk starts).
+    cleared: bool,
 }
 
 impl Switcher<'_, '_> {
@@ -892,6 +895,7 @@ impl Switcher<'_, '_> {
             ("mode", f64::from(u8::from(self.mode == Mode::Walk))),
             ("switches", self.switches as f64),
             ("walk_time_s", self.walk_steps as f64 * self.dt),
+            ("obstacle_cleared", f64::from(u8::from(self.cleared))),
             ("reward_efficiency", efficiency),
             ("reward_terminal", terminal),
         ]);
@@ -983,6 +987,7 @@ fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
         switches: 0,
         walk_steps: 0,
         gait_failure: None,
+        cleared: false,
         ctx,
     };
     let first = sw.out(sim.state(), 0.0, false);
@@ -994,6 +999,10 @@ fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
             sw.switches += 1;
             sw.mode = sw.want;
             sw.mode_since_s = sim.state().time_s;
+            sw.cleared = false;
+            // E_R measures the mode now running, as `mode_switch.rs`'s does: after a walk
+            // it is the rolling energy again, not the climb's.
+            sw.window.clear();
         }
         let r = match sw.mode {
             Mode::Roll => roll_until_interrupted(&mut sw, &mut sim, &roll, cfg.roll_speed_m_s),
@@ -1125,7 +1134,11 @@ fn walk_until_interrupted(
                 .roll_to_start()
                 .and_then(|()| c.climb(max_cycles))
                 .map(|_| ());
-            (c.runner().targets, out)
+            let done = out.is_ok() && c.at_goal();
+            let targets = c.runner().targets;
+            drop(c);
+            sw.cleared |= done;
+            (targets, out)
         };
         let why = match r {
             Err(e @ Error::Interrupted(_)) => return Err(e),
