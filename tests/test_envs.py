@@ -445,3 +445,23 @@ def test_the_fig7_rule_rolls_walks_over_a_block_until_it_is_cleared_and_rolls_on
     assert [i for i, c in enumerate(cleared) if c] == [last], cleared
     # the walk climbed: longer than a 1 h_t stairs climb (41 s), shorter than the limit
     assert 41.0 < info["walk_time_s"] < 90.0, info
+
+
+def test_the_mode_switch_charges_switch_penalty_to_the_period_a_switch_starts() -> None:
+    env = gym.make(
+        "cricket_gym/CricketModeSwitch-v0", config={"efficiency": {"switch_penalty": 0.3}}
+    )
+    env.reset(seed=0)
+    charged = []
+    for action in [1, 1, 0, 0, 1]:
+        _obs, reward, _t, _tr, info = env.step(np.int64(action))
+        charged.append(info["reward_switch"])
+        assert reward == pytest.approx(
+            info["reward_efficiency"] + info["reward_terminal"] + info["reward_switch"]
+        )
+    env.close()
+    assert charged == [-0.3, 0.0, -0.3, 0.0, -0.3]
+    with pytest.raises(cricket_gym.ConfigError, match="switch_penalty"):
+        gym.make(
+            "cricket_gym/CricketModeSwitch-v0", config={"efficiency": {"switch_penalty": -1.0}}
+        ).reset(seed=0)

@@ -44,6 +44,7 @@ efficiency:
   min_distance_m: 0.02         # divide by at least this distance
   success_bonus: 5.0
   failure_penalty: 5.0
+  switch_penalty: 0.0          # CricketModeSwitch-v0: reward -= this on each change of mode. ASSUMPTION, off: session 15 trained the 6000-step PPO with 0 / 0.1 / 0.2 / 0.3 (validation seeds 100-119: 72 / 88 / 28 / 1.1 switches per course at 610 / 410 / 550 / 1531 J/m); none both stopped chattering and kept the energy, so the knob is left for longer runs
 
 # CricketModeSwitch-v0
 course:                        # rust_env/src/terrain.rs CourseSpec; its defaults are assumptions

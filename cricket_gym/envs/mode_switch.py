@@ -24,14 +24,16 @@ class CricketModeSwitchEnv(CricketEnv):
     ``Discrete(2)``: 0 roll, 1 walk.
 
     ## Observation Space
-    ``Box(-100, 100, (21,), float32)`` (entries clipped) with the default scan: E_R over the sliding window and
+    ``Box(-100, 100, (21,), float32)`` (entries clipped) with the default scan: E_R over the sliding window
+    (cleared at each change of mode, so it measures the mode running now) and
     E_W from ``configs/walking_energy.yaml`` for the highest rise ahead (both kJ/m), the mode
     (0/1), the time in it (/10 s), gravity in the body frame (3), forward speed (m/s), the
     stability margin (m) and the terrain scan relative to the body (12).
 
     ## Rewards
     −``energy_per_m_scale`` × the period's energy per metre travelled (divided by at least
-    ``min_distance_m``), ``success_bonus`` at the goal, −``failure_penalty`` on a fall.
+    ``min_distance_m``), ``success_bonus`` at the goal, −``failure_penalty`` on a fall, and
+    −``switch_penalty`` (0 by default) in the period each change of mode starts.
 
     ## Starting State
     Rolling posture at the start of the course, settled.
@@ -45,8 +47,13 @@ class CricketModeSwitchEnv(CricketEnv):
 
     ## Info
     The energy keys, ``period_energy_j``, ``period_distance_m``, ``rolling_energy_per_m``,
-    ``walking_energy_per_m``, ``rise_ahead_m``, ``mode``, ``switches``, ``walk_time_s``, the
-    reward terms, and ``gait_failure`` (why the walking mode gave up) once it has.
+    ``walking_energy_per_m``, ``rise_ahead_m``, ``mode``, ``switches``, ``walk_time_s``,
+    ``obstacle_cleared`` (1 once the present walk's climb has all four tracks on the level it
+    went up to: Fig. 7's "until the obstacle is cleared"; 0 again at the next change of mode),
+    the reward terms (``reward_efficiency``, ``reward_terminal``, ``reward_switch``), and
+    ``gait_failure`` (why the walking mode gave up) once it has. A walk that goes on after
+    ``obstacle_cleared`` takes the flat-ground walking loops, which cannot start from the
+    climb's compact stance: it ends in a gait failure.
 
     ## Arguments
     The shared ones, plus ``decision_period_s`` (None keeps the config's 1 s). ``rise`` is not

@@ -135,6 +135,10 @@ pub struct EfficiencyReward {
     pub success_bonus: f64,
     /// Penalty on failure.
     pub failure_penalty: f64,
+    /// `CricketModeSwitch-v0`: penalty on each change of mode, charged to the decision
+    /// period it starts (0 when absent; `CricketGaitTune-v0` has no modes).
+    #[serde(default)]
+    pub switch_penalty: f64,
 }
 
 /// Safe bounds of the tunable gait parameters: `[low, high]`; action 0 is the value in
@@ -347,6 +351,7 @@ impl EnvConfig {
         positive(src, "efficiency.min_distance_m", e.min_distance_m)?;
         non_negative(src, "efficiency.success_bonus", e.success_bonus)?;
         non_negative(src, "efficiency.failure_penalty", e.failure_penalty)?;
+        non_negative(src, "efficiency.switch_penalty", e.switch_penalty)?;
         self.course.validate().map_err(|e| match e {
             Error::InvalidInput { name, message }
             | Error::Config {

@@ -828,6 +828,8 @@ struct Switcher<'c, 'y> {
     walk_steps: usize,
     /// Why the walking mode's climb or walk gave up, once it has.
     gait_failure: Option<String>,
+    /// The switch penalty owed by the running period (charged in its reward).
+    switch_cost: f64,
     /// Whether the present walk has climbed its obstacle: all four tracks on the level the
     /// climb went up to (Fig. 7's "until the obstacle is cleared"; reset when a walk starts).
     cleared: bool,
@@ -883,7 +885,7 @@ impl Switcher<'_, '_> {
     /// The answer to the agent: the efficiency reward plus `terminal` (bonus or penalty).
     fn out(&self, s: &State, terminal: f64, terminated: bool) -> StepOut {
         let efficiency = self.efficiency(s);
-        let reward = efficiency + terminal;
+        let reward = efficiency + terminal - self.switch_cost;
         let rise = self.rise_ahead(s);
         let mut info = self.tr.energy_info(s);
         info.values.extend([
@@ -898,6 +900,7 @@ impl Switcher<'_, '_> {
             ("obstacle_cleared", f64::from(u8::from(self.cleared))),
             ("reward_efficiency", efficiency),
             ("reward_terminal", terminal),
+            ("reward_switch", -self.switch_cost),
         ]);
         if let Some(g) = &self.gait_failure {
             info.text.push(("gait_failure", Some(g.clone())));
@@ -942,6 +945,7 @@ impl Switcher<'_, '_> {
         self.period_e0 = s.energy.total_j;
         self.period_d0 = s.energy.distance_m;
         self.steps = 0;
+        self.switch_cost = 0.0;
         let a = self.ctx.next_action(sim)?;
         self.want = if a[0] >= 0.5 { Mode::Walk } else { Mode::Roll };
         if self.want != self.mode {
@@ -987,6 +991,7 @@ fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
         switches: 0,
         walk_steps: 0,
         gait_failure: None,
+        switch_cost: 0.0,
         cleared: false,
         ctx,
     };
@@ -997,6 +1002,7 @@ fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     loop {
         if sw.want != sw.mode {
             sw.switches += 1;
+            sw.switch_cost = cfg.efficiency.switch_penalty;
             sw.mode = sw.want;
             sw.mode_since_s = sim.state().time_s;
             sw.cleared = false;
