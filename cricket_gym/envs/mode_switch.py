@@ -51,9 +51,9 @@ class CricketModeSwitchEnv(CricketEnv):
     ``obstacle_cleared`` (1 once the present walk's climb has all four tracks on the level it
     went up to: Fig. 7's "until the obstacle is cleared"; 0 again at the next change of mode),
     the reward terms (``reward_efficiency``, ``reward_terminal``, ``reward_switch``), and
-    ``gait_failure`` (why the walking mode gave up) once it has. A walk that goes on after
-    ``obstacle_cleared`` takes the flat-ground walking loops, which cannot start from the
-    climb's compact stance: it ends in a gait failure.
+    ``gait_failure`` (why the walking mode gave up) once it has. Once ``obstacle_cleared``
+    the walking mode holds the climb's stance until the agent switches (the flat-ground
+    walking loops cannot start from it).
 
     ## Arguments
     The shared ones, plus ``decision_period_s`` (None keeps the config's 1 s). ``rise`` is not

@@ -1148,6 +1148,12 @@ fn walk_until_interrupted(
         };
         let why = match r {
             Err(e @ Error::Interrupted(_)) => return Err(e),
+            // The obstacle is cleared and the walk is done (Fig. 7: "walk ... until the
+            // obstacle is cleared"): hold the climb's stance until the agent switches. The
+            // walking loops cannot start from that compact stance (measured: their first
+            // lift refused, or a rear tip inside its joint-1 offset, within the decision
+            // period that saw the climb end).
+            Ok(()) if sw.cleared => break q,
             Ok(()) if sim.state().time_s > t0 => continue,
             Err(e) => e.to_string(),
             // Nothing done (a climb with nothing to do, a rise still ahead): it would do
