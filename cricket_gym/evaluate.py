@@ -134,7 +134,8 @@ def fig7_rule(
     """The paper's mode-transition rule (Fig. 7) on the mode switch's info: walk when the
     rolling energy per metre E_R has exceeded T_R = factor × E_W for ``window_s``, for one
     vehicle length (``walk_m``) or until the obstacle is cleared (``info["obstacle_cleared"]``:
-    the walk's climb has all four tracks on the level it went up to), then roll again.
+    the walk's climb has all four tracks on the level it went up to, with no rise left
+    ahead), then roll again.
 
     ``factor``, ``window_s`` and ``walk_m`` default to ``rust_env/src/mode_switch.rs``'s
     ``ModeSwitchParams``, and this mirrors its state machine on the environment's decision
@@ -170,7 +171,8 @@ def fig7_rule(
         e_w = float(info.get("walking_energy_per_m", math.inf))
         period = now - state["t"]
         state["t"] = now
-        above = e_r > factor * e_w and now - state["roll_from"] > roll_hold_s
+        # (1e-6: time_s is a sum of physics steps, so a 3 s hold may read 2.9999999)
+        above = e_r > factor * e_w and now - state["roll_from"] >= roll_hold_s - 1e-6
         state["above_s"] = state["above_s"] + period if above else 0.0
         if state["above_s"] >= window_s:
             state["walk_from"] = dist

@@ -465,3 +465,27 @@ def test_the_mode_switch_charges_switch_penalty_to_the_period_a_switch_starts() 
         gym.make(
             "cricket_gym/CricketModeSwitch-v0", config={"efficiency": {"switch_penalty": -1.0}}
         ).reset(seed=0)
+
+
+def test_the_walk_is_not_cleared_while_a_staircase_rises_ahead() -> None:
+    # On a staircase the walk's climb goes up to the highest level the scan sees, which may
+    # be its first step. Marking that step cleared made the Fig. 7 rule roll on, stall at
+    # the next riser, back off the step and climb it again until the time limit (5 switches,
+    # cleared twice at the same place with a 0.15 m rise ahead). Cleared now means no rise
+    # left ahead.
+    from cricket_gym.evaluate import fig7_rule
+
+    course = {"min_height_ht": 1.5, "max_height_ht": 1.5, "stairs_probability": 1.0}
+    env = gym.make(
+        "cricket_gym/CricketModeSwitch-v0", config={"course": course | {"length_m": 6.0}}
+    )
+    rule = fig7_rule()
+    obs, info = env.reset(seed=2)
+    for _ in range(150):
+        obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
+        if info["obstacle_cleared"]:
+            assert info["rise_ahead_m"] < 0.02, info
+        if terminated or truncated:
+            break
+    env.close()
+    assert info["switches"] <= 2.0, info

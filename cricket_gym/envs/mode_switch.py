@@ -49,7 +49,8 @@ class CricketModeSwitchEnv(CricketEnv):
     The energy keys, ``period_energy_j``, ``period_distance_m``, ``rolling_energy_per_m``,
     ``walking_energy_per_m``, ``rise_ahead_m``, ``mode``, ``switches``, ``walk_time_s``,
     ``obstacle_cleared`` (1 once the present walk's climb has all four tracks on the level it
-    went up to: Fig. 7's "until the obstacle is cleared"; 0 again at the next change of mode),
+    went up to with no rise left ahead: Fig. 7's "until the obstacle is cleared"; 0 again at
+    the next change of mode),
     the reward terms (``reward_efficiency``, ``reward_terminal``, ``reward_switch``), and
     ``gait_failure`` (why the walking mode gave up) once it has. Once ``obstacle_cleared``
     the walking mode holds the climb's stance until the agent switches (the flat-ground

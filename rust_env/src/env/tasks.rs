@@ -831,7 +831,8 @@ struct Switcher<'c, 'y> {
     /// The switch penalty owed by the running period (charged in its reward).
     switch_cost: f64,
     /// Whether the present walk has climbed its obstacle: all four tracks on the level the
-    /// climb went up to (Fig. 7's "until the obstacle is cleared"; reset when a walk starts).
+    /// climb went up to and no rise left ahead (Fig. 7's "until the obstacle is cleared";
+    /// reset at each change of mode).
     cleared: bool,
 }
 
@@ -1143,7 +1144,11 @@ fn walk_until_interrupted(
             let done = out.is_ok() && c.at_goal();
             let targets = c.runner().targets;
             drop(c);
-            sw.cleared |= done;
+            // Cleared only with no rise left ahead: the climb goes up to the highest level
+            // the scan saw, which on a staircase may be its first step; the next iteration
+            // then climbs on (marking the first step cleared made the rule roll back off
+            // it and climb it again until the time limit).
+            sw.cleared |= done && sw.rise_ahead(sim.state()) < flat;
             (targets, out)
         };
         let why = match r {
