@@ -150,8 +150,8 @@ def fig7_rule(
       rolling includes the change from the climb's stance into the rolling posture (598-602
       J/m after a 1.5 h_t block, against 478 J/m predicted for walking on the flat top; 417
       J/m by 3 s), and the rule walked again on the flat top, where the walking loops could
-      not start from that stance. With 1, 2 and 3 s, 2, 2 and 4 of 4 single-block courses at
-      1.5 h_t reached the goal.
+      not start from that stance. With holds of 0, 1, 2, 3 and 5 s, 2, 2, 4, 4 and 4 of 4
+      single-block courses at 1.5 h_t reached the goal; 3 s keeps a second in hand.
     """
     state: dict[str, Any] = {}
 

@@ -726,9 +726,9 @@ impl<'a> Climber<'a> {
     }
 
     /// Refuse a body move (all four tracks planted) whose joint blend would swing a planted
-    /// track's tip far off its foothold. A move's joints share one quintic time scaling, so mid-move each leg's
-    /// angles are the straight blend of its two ends; from one IK branch to another that
-    /// blend carries the tip through the air or the ground. The IK's jump limits do not
+    /// track's tip far off its foothold. A move's joints share one quintic time scaling, so
+    /// mid-move each leg's angles are the straight blend of its two ends; from one IK branch
+    /// to another that blend carries the tip through the air or the ground. The IK's jump limits do not
     /// exclude it: a rear track overhanging an edge has its tip over the lower level and is
     /// taken for a leg in the air (measured: a rear leg's θ2 turning 3.0 rad while planted,
     /// the tip 24-27 cm off its line mid-move, and the robot lurching 14 cm forward and 13 cm
