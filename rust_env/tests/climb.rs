@@ -28,6 +28,19 @@ fn step_sim(rise_ht: f64) -> Simulation {
     stairs_climb_setup(CONFIG_DIR.as_ref(), stairs).unwrap().0
 }
 
+/// [`step_sim`] for a robot with its masses, friction and motor constants scaled (the
+/// environments' domain randomisation), with the gait.
+fn scaled_step_sim(rise_ht: f64, mass: f64, friction: f64, motor: f64) -> (Simulation, GaitParams) {
+    let stairs = StairsSpec {
+        rise_ht,
+        ..Default::default()
+    };
+    stairs_climb_setup_with(CONFIG_DIR.as_ref(), stairs, |robot, cfg| {
+        scale_robot(robot, cfg, mass, friction, motor)
+    })
+    .unwrap()
+}
+
 /// Heights of the contact points of each leg at the end.
 fn contact_heights(sim: &Simulation) -> [Vec<f64>; 4] {
     let s = sim.state();
@@ -280,14 +293,7 @@ fn the_walking_energy_table_is_rebuilt_by_its_command() {
 #[test]
 fn the_gait_climbs_1_ht_at_the_domain_randomisation_extremes() {
     for (mass, friction, motor) in [(1.0, 0.8, 1.0), (1.0, 1.2, 1.0), (0.9, 0.8, 0.9)] {
-        let stairs = StairsSpec {
-            rise_ht: 1.0,
-            ..Default::default()
-        };
-        let (sim, _) = stairs_climb_setup_with(CONFIG_DIR.as_ref(), stairs, |robot, cfg| {
-            scale_robot(robot, cfg, mass, friction, motor)
-        })
-        .unwrap();
+        let (sim, _) = scaled_step_sim(1.0, mass, friction, motor);
         assert_climbs_in(1.0, sim);
     }
 }
@@ -429,14 +435,7 @@ fn a_robot_standing_further_back_rolls_to_the_climbs_start_and_climbs() {
 /// outcome the margin stays positive and the body stays on its line.
 #[test]
 fn no_body_move_swings_a_planted_track_off_its_foothold() {
-    let stairs = StairsSpec {
-        rise_ht: 3.0,
-        ..Default::default()
-    };
-    let (mut sim, g) = stairs_climb_setup_with(CONFIG_DIR.as_ref(), stairs, |robot, cfg| {
-        scale_robot(robot, cfg, 1.096, 1.074, 1.030)
-    })
-    .unwrap();
+    let (mut sim, g) = scaled_step_sim(3.0, 1.096, 1.074, 1.030);
     let rep = run_climb(&mut sim, &g, 20).unwrap();
     assert!(
         rep.min_margin_m > 0.0,
