@@ -461,6 +461,8 @@ def test_the_mode_switch_charges_switch_penalty_to_the_period_a_switch_starts() 
         )
     env.close()
     assert charged == [-0.3, 0.0, -0.3, 0.0, -0.3]
+    # nothing charged reads 0.0, not -0.0 (which prints as a charge in logs)
+    assert [math.copysign(1.0, c) for c in charged[1::2]] == [1.0, 1.0]
     with pytest.raises(cricket_gym.ConfigError, match="switch_penalty"):
         gym.make(
             "cricket_gym/CricketModeSwitch-v0", config={"efficiency": {"switch_penalty": -1.0}}

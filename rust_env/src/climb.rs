@@ -313,7 +313,7 @@ impl<'a> Climber<'a> {
             lift_relief: std::cell::Cell::new(1.0),
             centre_y: pos.y,
         };
-        c.top_z = c.level_past(c.next_riser());
+        c.aim_at_next_level();
         Ok(c)
     }
 
@@ -327,7 +327,7 @@ impl<'a> Climber<'a> {
         for f in &mut self.feet {
             f.z = self.r.sim.terrain().height_at(f.x, f.y) + self.track_r - self.p.press_m;
         }
-        self.top_z = self.level_past(self.next_riser());
+        self.aim_at_next_level();
     }
 
     /// Roll on the four tracks, the joints still, to where a climb of the stairs task starts:
@@ -350,7 +350,7 @@ impl<'a> Climber<'a> {
             let d = riser - START_BEFORE_RISER_M - self.body.x;
             if d.abs() > 0.01 {
                 self.slide([d; 4], d)?;
-                self.top_z = self.level_past(self.next_riser());
+                self.aim_at_next_level();
             }
         }
         Ok(())
@@ -393,6 +393,11 @@ impl<'a> Climber<'a> {
         let base = self.level_of(2).max(self.level_of(3));
         let x = self.feet[0].x.max(self.feet[1].x) - self.track_len;
         self.riser_ahead(x, self.centre_y, base)
+    }
+
+    /// Aim this step of the climb at the level past the next riser ([`Climber::top_z`]).
+    fn aim_at_next_level(&mut self) {
+        self.top_z = self.level_past(self.next_riser());
     }
 
     /// The level the next step of the climb ends on (m): the surface just past `riser` (see

@@ -25,10 +25,11 @@
 //! - "One vehicle length": the walk lasts [`ModeSwitchParams::walk_distance_m`] of path
 //!   distance (default 0.94 m, the robot's tip-to-tip length — an assumption), or ends early
 //!   when the caller reports the obstacle cleared ([`ModeSwitch::obstacle_cleared`]).
-//! - Not in the paper: an optional [`ModeSwitchParams::cooldown_s`] after returning to
-//!   rolling during which no new switch is counted towards, against chattering. Refilling
-//!   the cleared energy window already keeps the robot rolling for at least
-//!   `energy_window_s + window_s` after each walk.
+//! - Not in the paper: a [`ModeSwitchParams::cooldown_s`] after returning to rolling
+//!   during which no new switch is counted towards (default 3 s: `E_R` just after a walk
+//!   still measures the change into the rolling posture). Refilling the cleared energy
+//!   window already keeps the robot rolling for at least `energy_window_s + window_s` after
+//!   each walk.
 //!
 //! [`ModeSwitch::update`] takes one sample per control step and returns the mode to use;
 //! [`ModeSwitch::status`] gives `E_R`, `E_W`, `T_R`, the switch count and the time in each
@@ -236,7 +237,13 @@ pub struct ModeSwitchParams {
     /// (0.2 h_t: bumps the tracks roll over).
     pub min_rise_m: f64,
     /// After returning to rolling, time during which `E_R > T_R` is not counted (s);
-    /// finite, >= 0. Default 0 (off). Not in the paper.
+    /// finite, >= 0. Not in the paper. Default 3 s, the roll hold of the scripted baseline
+    /// (`cricket_gym.evaluate.fig7_rule`'s `roll_hold_s`, an assumption measured in session
+    /// 15): `E_R` over the first 2 s of rolling after a walk includes the change from the
+    /// climb's stance into the rolling posture (598-602 J/m after a 1.5 h_t block, against
+    /// 478 J/m predicted for walking on the flat top; 417 J/m by 3 s), and the rule walked
+    /// again on the flat top; with holds of 0, 1, 2, 3 and 5 s, 2, 2, 4, 4 and 4 of 4
+    /// single-block courses at 1.5 h_t reached the goal.
     pub cooldown_s: f64,
 }
 
@@ -248,7 +255,7 @@ impl Default for ModeSwitchParams {
             energy_window_s: 1.0,
             walk_distance_m: 0.94,
             min_rise_m: 0.02,
-            cooldown_s: 0.0,
+            cooldown_s: 3.0,
         }
     }
 }

@@ -901,7 +901,8 @@ impl Switcher<'_, '_> {
             ("obstacle_cleared", f64::from(u8::from(self.cleared))),
             ("reward_efficiency", efficiency),
             ("reward_terminal", terminal),
-            ("reward_switch", -self.switch_cost),
+            // 0 - cost, not -cost: nothing charged reads 0.0, not -0.0.
+            ("reward_switch", 0.0 - self.switch_cost),
         ]);
         if let Some(g) = &self.gait_failure {
             info.text.push(("gait_failure", Some(g.clone())));
@@ -1066,9 +1067,7 @@ fn back_off(
             .contact_points
             .iter()
             .any(|p| p[0] > x && p[2] > lo + flat);
-        let here = ground_under(s);
-        let near = (0..(START_BEFORE_RISER_M / 0.01) as usize)
-            .any(|i| t.height_at(x + i as f64 * 0.01, y) > here + flat);
+        let near = t.max_height_between(x, x + START_BEFORE_RISER_M, y) > ground_under(s) + flat;
         !(straddles || near)
     };
     if clear(sim.state(), sim.terrain()) {
