@@ -140,7 +140,9 @@ def fig7_rule(
     ``factor``, ``window_s``, ``walk_m`` and ``roll_hold_s`` default to
     ``rust_env/src/mode_switch.rs``'s ``ModeSwitchParams`` (``threshold_factor``,
     ``window_s``, ``walk_distance_m``, ``cooldown_s``), and this mirrors its state machine
-    on the environment's decision period:
+    on the environment's decision period. The factor and window defaults were measured
+    against factors of 0.8-2 and windows of 1-5 s with ``tools/sweep_fig7.py``
+    (docs/results/README.md, session 16). Further:
 
     - after a walk, E_R is compared with T_R only once the robot has rolled for
       ``roll_hold_s`` (the state machine's cooldown; ASSUMPTION, measured in session 15):

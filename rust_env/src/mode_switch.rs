@@ -223,10 +223,16 @@ impl WalkingEnergyTable {
 #[serde(deny_unknown_fields, default)]
 pub struct ModeSwitchParams {
     /// `T_R = threshold_factor × E_W`; finite, > 0. Default 1 (the paper: `T_R` can equal
-    /// `E_W`).
+    /// `E_W`). Measured in session 16 with `fig7_rule` (`tools/sweep_fig7.py`, 100
+    /// mode-switch courses): 0.8 and 1 reach as many goals; 1.25 rolls into blocks it should
+    /// walk over (3 × the tip-overs and body contacts, 20 % more energy per metre), and from
+    /// 1.5 fewer goals are reached (docs/results/README.md).
     pub threshold_factor: f64,
     /// How long `E_R > T_R` must hold without a break before switching to walking (s);
-    /// finite, >= 0. Default 1 s.
+    /// finite, >= 0. Default 1 s, one decision period of the mode-switch environment:
+    /// measured in session 16 as above, 3 s reached 28 goals of 100 against 21 (within
+    /// chance) and cost 11 % more energy per metre on single-block courses, where every
+    /// extra second is spent stalled against the block.
     pub window_s: f64,
     /// Length of the sliding window that measures `E_R` (s); finite, > 0. Default 1 s.
     pub energy_window_s: f64,

@@ -1,0 +1,113 @@
+#!/usr/bin/env python3
+"""The Fig. 7 rule's threshold factor and time window, swept on mode-switch courses.
+
+Runs ``cricket_gym.evaluate.fig7_rule(factor=F, window_s=W)`` on
+``cricket_gym/CricketModeSwitch-v0`` for every pair of ``--factors`` and ``--windows`` over
+the reset seeds ``--seeds`` (the default course of configs/env/common.yaml, or, with
+``--block H``, a 6 m course with one 3 m deep block of H h_t), and prints, per pair, the
+goals reached, the mean energy per metre (over every course, and over those that reached
+the goal), switches per course and how the other courses ended. This measured the
+defaults (factor 1, window 1 s) in session 16: docs/results/README.md, "Mode switch".
+
+    .venv/bin/python tools/sweep_fig7.py --factors 0.8 1 1.25 --windows 1 3 --seeds 200-259
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import cricket_gym  # noqa: F401  (registers the environments)
+from cricket_gym.evaluate import fig7_rule
+
+
+def outcome(info: dict[str, Any]) -> str:
+    """How an episode ended: ``goal``, a termination, or ``gait_failure:<where>``."""
+    if info.get("success"):
+        return "goal"
+    failure = info.get("gait_failure")
+    if not failure:
+        return str(info.get("termination") or "time_limit")
+    if "phase 3" in failure:
+        where = "phase3"
+    elif "track pitch" in failure:
+        where = "pose"
+    elif "refusing to lift" in failure:
+        where = "lift"
+    else:
+        where = "other"
+    return f"gait_failure:{where}"
+
+
+def run(job: tuple[float, float, int, float | None]) -> dict[str, Any]:
+    factor, window, seed, block = job
+    config: dict[str, Any] = {}
+    if block is not None:
+        config["course"] = {
+            "min_height_ht": block,
+            "max_height_ht": block,
+            "stairs_probability": 0.0,
+            "length_m": 6.0,
+            "min_depth_m": 3.0,
+            "max_depth_m": 3.0,
+        }
+    env = gym.make("cricket_gym/CricketModeSwitch-v0", config=config)
+    policy = fig7_rule(factor=factor, window_s=window)
+    obs, info = env.reset(seed=seed)
+    while True:
+        obs, _reward, terminated, truncated, info = env.step(policy(obs, info))
+        if terminated or truncated:
+            break
+    env.close()
+    return {
+        "factor": factor,
+        "window": window,
+        "outcome": outcome(info),
+        "energy_per_m": float(info["energy_per_m"]),
+        "switches": float(info["switches"]),
+    }
+
+
+def seed_range(text: str) -> list[int]:
+    """``A-B`` (inclusive) or a comma-separated list."""
+    if "-" in text:
+        lo, hi = text.split("-")
+        return list(range(int(lo), int(hi) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--factors", type=float, nargs="+", default=[0.8, 1.0, 1.25, 1.5, 2.0])
+    parser.add_argument("--windows", type=float, nargs="+", default=[1.0, 2.0, 3.0, 5.0])
+    parser.add_argument("--seeds", type=seed_range, default=seed_range("100-119"))
+    parser.add_argument("--block", type=float, default=None, help="one block of this many h_t")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args()
+    pairs = [(f, w) for f in args.factors for w in args.windows]
+    jobs = [(f, w, s, args.block) for f, w in pairs for s in args.seeds]
+    with ProcessPoolExecutor(args.workers) as pool:
+        results = list(pool.map(run, jobs))
+    print("| factor | window (s) | goals | J/m (all) | J/m (goals) | switches | other outcomes |")
+    print("|---|---|---|---|---|---|---|")
+    for f, w in pairs:
+        rs = [r for r in results if r["factor"] == f and r["window"] == w]
+        kinds = Counter(r["outcome"] for r in rs)
+        goals = [r["energy_per_m"] for r in rs if r["outcome"] == "goal"]
+        others = ", ".join(f"{k} {n}" for k, n in sorted(kinds.items()) if k != "goal")
+        print(
+            f"| {f:g} | {w:g} | {kinds['goal']}/{len(rs)} "
+            f"| {np.mean([r['energy_per_m'] for r in rs]):.0f} "
+            f"| {np.mean(goals) if goals else float('nan'):.0f} "
+            f"| {np.mean([r['switches'] for r in rs]):.2f} | {others} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
