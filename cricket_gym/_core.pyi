@@ -244,6 +244,12 @@ def run_climb(
     settle's energy (``run_climb(..., max_cycles=0)["energy_j"]``).
     """
 
+def mode_switch_defaults() -> dict[str, float]:
+    """The defaults of the Fig. 7 rule's state machine (``rust_env/src/mode_switch.rs``'s
+    ``ModeSwitchParams``), by field name: ``threshold_factor``, ``window_s``,
+    ``energy_window_s``, ``walk_distance_m``, ``min_rise_m`` and ``cooldown_s``.
+    ``cricket_gym.evaluate.fig7_rule`` mirrors them."""
+
 def run_roll(
     config_dir: str | os.PathLike[str],
     rise_ht: float,

@@ -372,6 +372,24 @@ def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
     env.close()
 
 
+def test_the_fig7_rule_defaults_are_the_state_machines() -> None:
+    # fig7_rule (Python, the scripted baseline) mirrors ModeSwitchParams (Rust): the
+    # factor, window, vehicle length and roll hold must not drift apart.
+    import inspect
+
+    from cricket_gym import _core
+    from cricket_gym.evaluate import fig7_rule
+
+    rust = _core.mode_switch_defaults()
+    py = {k: p.default for k, p in inspect.signature(fig7_rule).parameters.items()}
+    assert py == {
+        "factor": rust["threshold_factor"],
+        "window_s": rust["window_s"],
+        "walk_m": rust["walk_distance_m"],
+        "roll_hold_s": rust["cooldown_s"],
+    }
+
+
 def _run_fig7_rule(
     config: dict, seed: int, steps: int
 ) -> tuple[int, bool, dict, list[int], list[bool]]:

@@ -4,17 +4,27 @@
 Runs ``cricket_gym.evaluate.fig7_rule(factor=F, window_s=W)`` on
 ``cricket_gym/CricketModeSwitch-v0`` for every pair of ``--factors`` and ``--windows`` over
 the reset seeds ``--seeds`` (the default course of configs/env/common.yaml, or, with
-``--block H``, a 6 m course with one 3 m deep block of H h_t), and prints, per pair, the
-goals reached, the mean energy per metre (over every course, and over those that reached
-the goal), switches per course and how the other courses ended. This measured the
-defaults (factor 1, window 1 s) in session 16: docs/results/README.md, "Mode switch".
+``--block H [H ...]``, 6 m courses with one 3 m deep block of H h_t, every seed at every
+height), and prints, per pair, the goals reached, the mean energy per metre (over every
+course, and over those that reached the goal), switches per course and how the other courses
+ended: a termination (``tipped``, ``body_contact``, ``time_limit``) or a gait failure, by
+where the gait gave up (``phase3``: a Phase 3 rear lift; ``pose``: no track pitch reaches a
+pose; ``lift``: a lift refused outside Phase 3, as the flat-ground walking loops' first lift;
+``other``). ``--json FILE`` also writes every episode. This measured the defaults (factor 1,
+window 1 s) in session 16 (docs/results/README.md, "The rule's defaults"):
 
-    .venv/bin/python tools/sweep_fig7.py --factors 0.8 1 1.25 --windows 1 3 --seeds 200-259
+    .venv/bin/python tools/sweep_fig7.py --factors 0.8 1 1.25 1.5 2 --windows 1 2 3 5 \
+        --seeds 100-119,10000-10019
+    .venv/bin/python tools/sweep_fig7.py --factors 0.8 1 1.25 --windows 1 3 \
+        --seeds 100-119,10000-10019,200-259
+    .venv/bin/python tools/sweep_fig7.py --factors 0.8 1 1.25 --windows 1 3 --seeds 1,2,3,7 \
+        --block 1.5 2 2.5 3
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
@@ -46,6 +56,8 @@ def outcome(info: dict[str, Any]) -> str:
 
 
 def run(job: tuple[float, float, int, float | None]) -> dict[str, Any]:
+    """One episode of the rule with ``factor`` and ``window`` on course ``seed`` (``block``:
+    one block of that many h_t)."""
     factor, window, seed, block = job
     config: dict[str, Any] = {}
     if block is not None:
@@ -68,6 +80,8 @@ def run(job: tuple[float, float, int, float | None]) -> dict[str, Any]:
     return {
         "factor": factor,
         "window": window,
+        "seed": seed,
+        "block_ht": block,
         "outcome": outcome(info),
         "energy_per_m": float(info["energy_per_m"]),
         "switches": float(info["switches"]),
@@ -75,11 +89,12 @@ def run(job: tuple[float, float, int, float | None]) -> dict[str, Any]:
 
 
 def seed_range(text: str) -> list[int]:
-    """``A-B`` (inclusive) or a comma-separated list."""
-    if "-" in text:
-        lo, hi = text.split("-")
-        return list(range(int(lo), int(hi) + 1))
-    return [int(s) for s in text.split(",")]
+    """Comma-separated seeds and inclusive ranges ``A-B``: ``1,2,100-119``."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        seeds.extend(range(int(lo), int(hi or lo) + 1))
+    return seeds
 
 
 def main() -> None:
@@ -87,13 +102,20 @@ def main() -> None:
     parser.add_argument("--factors", type=float, nargs="+", default=[0.8, 1.0, 1.25, 1.5, 2.0])
     parser.add_argument("--windows", type=float, nargs="+", default=[1.0, 2.0, 3.0, 5.0])
     parser.add_argument("--seeds", type=seed_range, default=seed_range("100-119"))
-    parser.add_argument("--block", type=float, default=None, help="one block of this many h_t")
+    parser.add_argument(
+        "--block", type=float, nargs="+", default=None, help="one block of each of these h_t"
+    )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--json", default=None, help="write every episode to this file")
     args = parser.parse_args()
     pairs = [(f, w) for f in args.factors for w in args.windows]
-    jobs = [(f, w, s, args.block) for f, w in pairs for s in args.seeds]
+    blocks = args.block or [None]
+    jobs = [(f, w, s, b) for f, w in pairs for b in blocks for s in args.seeds]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run, jobs))
+    if args.json:
+        with open(args.json, "w") as out:
+            json.dump(results, out, indent=1)
     print("| factor | window (s) | goals | J/m (all) | J/m (goals) | switches | other outcomes |")
     print("|---|---|---|---|---|---|---|")
     for f, w in pairs:

@@ -27,9 +27,9 @@
 //!   when the caller reports the obstacle cleared ([`ModeSwitch::obstacle_cleared`]).
 //! - Not in the paper: a [`ModeSwitchParams::cooldown_s`] after returning to rolling
 //!   during which no new switch is counted towards (default 3 s: `E_R` just after a walk
-//!   still measures the change into the rolling posture). Refilling the cleared energy
-//!   window already keeps the robot rolling for at least `energy_window_s + window_s` after
-//!   each walk.
+//!   still measures the change into the rolling posture). With the cleared energy window
+//!   refilling, the robot rolls for at least `max(cooldown_s, energy_window_s) + window_s`
+//!   after each walk.
 //!
 //! [`ModeSwitch::update`] takes one sample per control step and returns the mode to use;
 //! [`ModeSwitch::status`] gives `E_R`, `E_W`, `T_R`, the switch count and the time in each
@@ -223,16 +223,18 @@ impl WalkingEnergyTable {
 #[serde(deny_unknown_fields, default)]
 pub struct ModeSwitchParams {
     /// `T_R = threshold_factor × E_W`; finite, > 0. Default 1 (the paper: `T_R` can equal
-    /// `E_W`). Measured in session 16 with `fig7_rule` (`tools/sweep_fig7.py`, 100
-    /// mode-switch courses): 0.8 and 1 reach as many goals; 1.25 rolls into blocks it should
-    /// walk over (3 × the tip-overs and body contacts, 20 % more energy per metre), and from
-    /// 1.5 fewer goals are reached (docs/results/README.md).
+    /// `E_W`). Measured in session 16 with `fig7_rule` (`tools/sweep_fig7.py`): on 100
+    /// mode-switch courses 0.8 and 1 reach as many goals, and 1.25 rolls into blocks it
+    /// should walk over (3 × the tip-overs and body contacts, 22 % more energy per metre); on
+    /// 40 of them 1.5 (with windows of 2 s or more) and 2 reach fewer goals
+    /// (docs/results/README.md).
     pub threshold_factor: f64,
     /// How long `E_R > T_R` must hold without a break before switching to walking (s);
     /// finite, >= 0. Default 1 s, one decision period of the mode-switch environment:
-    /// measured in session 16 as above, 3 s reached 28 goals of 100 against 21 (within
-    /// chance) and cost 11 % more energy per metre on single-block courses, where every
-    /// extra second is spent stalled against the block.
+    /// measured in session 16 as above, 3 s reached 28 goals of 100 against 21 (paired
+    /// exact p = 0.14) and cost 11 % more energy per metre on the single-block courses both
+    /// finished (the climb done 7.9 s later); neither is beyond chance, so the quickest
+    /// response is kept.
     pub window_s: f64,
     /// Length of the sliding window that measures `E_R` (s); finite, > 0. Default 1 s.
     pub energy_window_s: f64,
@@ -245,7 +247,8 @@ pub struct ModeSwitchParams {
     /// After returning to rolling, time during which `E_R > T_R` is not counted (s);
     /// finite, >= 0. Not in the paper. Default 3 s, the roll hold of the scripted baseline
     /// (`cricket_gym.evaluate.fig7_rule`'s `roll_hold_s`, an assumption measured in session
-    /// 15): `E_R` over the first 2 s of rolling after a walk includes the change from the
+    /// 15 in the mode-switch environment, whose `E_R` window is 2 s and whose decisions come
+    /// every 1 s): `E_R` over the first 2 s of rolling after a walk includes the change from the
     /// climb's stance into the rolling posture (598-602 J/m after a 1.5 h_t block, against
     /// 478 J/m predicted for walking on the flat top; 417 J/m by 3 s), and the rule walked
     /// again on the flat top; with holds of 0, 1, 2, 3 and 5 s, 2, 2, 4, 4 and 4 of 4

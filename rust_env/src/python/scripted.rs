@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::climb::{run_climb as core_run_climb, stairs_climb_setup, ClimbReport, SETTLE_STEPS};
+use crate::mode_switch::ModeSwitchParams;
 use crate::rolling::{run_roll as core_run_roll, RollParams, RollReport};
 use crate::terrain::StairsSpec;
 use crate::{Error, RobotConfig, SimConfig, Simulation, TerrainKind};
@@ -326,9 +327,30 @@ pub fn run_roll<'py>(
     Ok(d)
 }
 
+/// The defaults of the Fig. 7 rule's state machine ([`ModeSwitchParams::default`]), by
+/// field name: `cricket_gym.evaluate.fig7_rule` mirrors them, and a test keeps the two
+/// equal.
+#[pyfunction]
+pub fn mode_switch_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let p = ModeSwitchParams::default();
+    let d = PyDict::new(py);
+    for (name, value) in [
+        ("threshold_factor", p.threshold_factor),
+        ("window_s", p.window_s),
+        ("energy_window_s", p.energy_window_s),
+        ("walk_distance_m", p.walk_distance_m),
+        ("min_rise_m", p.min_rise_m),
+        ("cooldown_s", p.cooldown_s),
+    ] {
+        d.set_item(name, value)?;
+    }
+    Ok(d)
+}
+
 /// Add the scripted-run functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_climb, m)?)?;
     m.add_function(wrap_pyfunction!(run_roll, m)?)?;
+    m.add_function(wrap_pyfunction!(mode_switch_defaults, m)?)?;
     Ok(())
 }
