@@ -716,9 +716,32 @@ impl<'a> Climber<'a> {
 
     /// Move every leg to `feet` and the body to `body`.
     fn go(&mut self, feet: [Vector3<f64>; 4], body: Vector3<f64>, planted: bool) -> Result<()> {
-        let q = self.all_targets(&feet, &body)?;
+        let q = self.checked_targets(&feet, &body)?;
+        self.go_through(&q, feet, body, planted)
+    }
+
+    /// The joint targets of a move of every leg to `feet` and the body to `body`
+    /// ([`Climber::all_targets`]) that swings no planted track off its foothold
+    /// ([`Climber::check_planted_paths`]).
+    fn checked_targets(
+        &self,
+        feet: &[Vector3<f64>; 4],
+        body: &Vector3<f64>,
+    ) -> Result<[f64; N_JOINTS]> {
+        let q = self.all_targets(feet, body)?;
         self.check_planted_paths(&q)?;
-        self.r.move_joints(&q, self.p.settle_s)?;
+        Ok(q)
+    }
+
+    /// [`Climber::go`] with its targets `q` already found by [`Climber::checked_targets`].
+    fn go_through(
+        &mut self,
+        q: &[f64; N_JOINTS],
+        feet: [Vector3<f64>; 4],
+        body: Vector3<f64>,
+        planted: bool,
+    ) -> Result<()> {
+        self.r.move_joints(q, self.p.settle_s)?;
         self.feet = feet;
         self.body = body;
         if planted {
@@ -1806,20 +1829,16 @@ impl<'a> Climber<'a> {
             .find_map(|dy| {
                 back.clone().chain(forward.clone()).find_map(|dx| {
                     let x = self.body.x + dx;
-                    self.reaching_z(&self.feet, x, y + dy)
-                        .map(|z| Vector3::new(x, y + dy, z))
-                        .filter(|b| {
-                            self.all_targets(&self.feet, b)
-                                .and_then(|q| self.check_planted_paths(&q))
-                                .is_ok()
-                        })
+                    let b = Vector3::new(x, y + dy, self.reaching_z(&self.feet, x, y + dy)?);
+                    let q = self.checked_targets(&self.feet, &b).ok()?;
+                    Some((b, q))
                 })
             });
-        if let Some(b) = found {
+        if let Some((b, q)) = found {
             if self.verbose {
                 eprintln!("  body to {:.3} to reach the tracks", b.x);
             }
-            self.go(self.feet, b, true)?;
+            self.go_through(&q, self.feet, b, true)?;
         }
         Ok(())
     }
