@@ -390,26 +390,22 @@ def test_the_fig7_rule_defaults_are_the_state_machines() -> None:
     }
 
 
-def _run_fig7_rule(
-    config: dict, seed: int, steps: int
-) -> tuple[int, bool, dict, list[int], list[bool]]:
+def _run_fig7_rule(config: dict, seed: int, steps: int) -> tuple[int, bool, list[dict]]:
     """The Fig. 7 rule on CricketModeSwitch-v0 for at most ``steps`` decisions: the decisions
-    taken, whether the episode terminated, the last info, and the mode and
-    ``obstacle_cleared`` of every decision."""
+    taken, whether the episode terminated, and the info of every decision."""
     from cricket_gym.evaluate import fig7_rule
 
     env = gym.make("cricket_gym/CricketModeSwitch-v0", config=config)
     rule = fig7_rule()
     obs, info = env.reset(seed=seed)
-    n, terminated, modes, cleared = 0, False, [], []
+    n, terminated, infos = 0, False, []
     for n in range(1, steps + 1):
         obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
-        modes.append(int(info["mode"]))
-        cleared.append(bool(info["obstacle_cleared"]))
+        infos.append(info)
         if terminated or truncated:
             break
     env.close()
-    return n, terminated, info, modes, cleared
+    return n, terminated, infos
 
 
 def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> None:
@@ -417,7 +413,8 @@ def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> No
     # (issue 3); the Fig. 7 rule walks there and the climb gives up. The episode then ends as
     # a failure instead of holding still until the 150 s limit (the walk, measured in
     # progress, would never end); with terminate_on_gait_failure off it holds.
-    n, terminated, info, _, _ = _run_fig7_rule({}, 10000, 150)
+    n, terminated, infos = _run_fig7_rule({}, 10000, 150)
+    info = infos[-1]
     assert terminated, info
     assert not info["success"]
     assert info["termination"] == "gait_failure"
@@ -425,9 +422,8 @@ def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> No
     assert info["mode"] == 1.0 and info["switches"] >= 1
     assert info["time_s"] < 100.0, info  # 66 s: the climb gets to its Phase 3
 
-    held, terminated, info, _, _ = _run_fig7_rule(
-        {"terminate_on_gait_failure": False}, 10000, n + 20
-    )
+    held, terminated, infos = _run_fig7_rule({"terminate_on_gait_failure": False}, 10000, n + 20)
+    info = infos[-1]
     assert held == n + 20 and not terminated, info
     assert "climb" in info["gait_failure"]
 
@@ -452,7 +448,10 @@ def test_the_fig7_rule_rolls_walks_over_a_block_until_it_is_cleared_and_rolls_on
         "min_depth_m": 3.0,
         "max_depth_m": 3.0,
     }
-    _, terminated, info, modes, cleared = _run_fig7_rule({"course": course}, 1, 150)
+    _, terminated, infos = _run_fig7_rule({"course": course}, 1, 150)
+    info = infos[-1]
+    modes = [int(i["mode"]) for i in infos]
+    cleared = [bool(i["obstacle_cleared"]) for i in infos]
     assert terminated and info["success"], info
     assert info["switches"] == 2.0, modes
     # roll, then one walk, then roll to the goal
@@ -493,19 +492,9 @@ def test_the_walk_is_not_cleared_while_a_staircase_rises_ahead() -> None:
     # the next riser, back off the step and climb it again until the time limit (5 switches,
     # cleared twice at the same place with a 0.15 m rise ahead). Cleared now means no rise
     # left ahead.
-    from cricket_gym.evaluate import fig7_rule
-
     course = {"min_height_ht": 1.5, "max_height_ht": 1.5, "stairs_probability": 1.0}
-    env = gym.make(
-        "cricket_gym/CricketModeSwitch-v0", config={"course": course | {"length_m": 6.0}}
-    )
-    rule = fig7_rule()
-    obs, info = env.reset(seed=2)
-    for _ in range(150):
-        obs, _reward, terminated, truncated, info = env.step(rule(obs, info))
+    _, _, infos = _run_fig7_rule({"course": course | {"length_m": 6.0}}, 2, 150)
+    for info in infos:
         if info["obstacle_cleared"]:
             assert info["rise_ahead_m"] < 0.02, info
-        if terminated or truncated:
-            break
-    env.close()
-    assert info["switches"] <= 2.0, info
+    assert infos[-1]["switches"] <= 2.0, infos[-1]
