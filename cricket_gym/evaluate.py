@@ -46,6 +46,8 @@ class Episode:
     min_stability_margin_m: float
     termination: str | None
     switches: int
+    gait_failure: str | None = None
+    """Why the scripted gait gave up (``info["gait_failure"]``), if it did."""
 
 
 def run_episodes(
@@ -100,6 +102,7 @@ def run_episodes(
                     min_stability_margin_m=float(info["min_stability_margin_m"]),
                     termination=info.get("termination"),
                     switches=int(info.get("switches", 0)),
+                    gait_failure=info.get("gait_failure"),
                 )
             )
     finally:

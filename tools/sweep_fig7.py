@@ -30,20 +30,18 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
-import cricket_gym  # noqa: F401  (registers the environments)
-from cricket_gym.evaluate import fig7_rule
+from cricket_gym.evaluate import Episode, fig7_rule, run_episodes
 
 
-def outcome(info: dict[str, Any]) -> str:
+def outcome(e: Episode) -> str:
     """How an episode ended: ``goal``, a termination, or ``gait_failure:<where>``."""
-    if info.get("success"):
+    if e.success:
         return "goal"
-    failure = info.get("gait_failure")
+    failure = e.gait_failure
     if not failure:
-        return str(info.get("termination") or "time_limit")
+        return e.termination or "time_limit"
     if "phase 3" in failure:
         where = "phase3"
     elif "track pitch" in failure:
@@ -69,22 +67,21 @@ def run(job: tuple[float, float, int, float | None]) -> dict[str, Any]:
             "min_depth_m": 3.0,
             "max_depth_m": 3.0,
         }
-    env = gym.make("cricket_gym/CricketModeSwitch-v0", config=config)
-    policy = fig7_rule(factor=factor, window_s=window)
-    obs, info = env.reset(seed=seed)
-    while True:
-        obs, _reward, terminated, truncated, info = env.step(policy(obs, info))
-        if terminated or truncated:
-            break
-    env.close()
+    [e] = run_episodes(
+        "cricket_gym/CricketModeSwitch-v0",
+        fig7_rule(factor=factor, window_s=window),
+        [seed],
+        name="Fig. 7 rule",
+        env_kwargs={"config": config},
+    )
     return {
         "factor": factor,
         "window": window,
         "seed": seed,
         "block_ht": block,
-        "outcome": outcome(info),
-        "energy_per_m": float(info["energy_per_m"]),
-        "switches": float(info["switches"]),
+        "outcome": outcome(e),
+        "energy_per_m": e.energy_per_m,
+        "switches": float(e.switches),
     }
 
 
