@@ -1,4 +1,4 @@
-# How the simulation runs. Read by rust_env/src/config.rs (SimConfig); every key is optional and
+# How the simulation runs. Read by rust_env/src/physics/config.rs (SimConfig); every key is optional and
 # unknown keys are errors. The physics step and joint model were chosen by measurement: see
 # docs/design.md and docs/performance.md.
 dt_s: 0.005            # physics step (s): 200 Hz, as legged_gym

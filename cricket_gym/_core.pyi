@@ -245,7 +245,7 @@ def run_climb(
     """
 
 def mode_switch_defaults() -> dict[str, float]:
-    """The defaults of the Fig. 7 rule's state machine (``rust_env/src/mode_switch.rs``'s
+    """The defaults of the Fig. 7 rule's state machine (``rust_env/src/locomotion/mode_switch.rs``'s
     ``ModeSwitchParams``), by field name: ``threshold_factor``, ``window_s``,
     ``energy_window_s``, ``walk_distance_m``, ``min_rise_m`` and ``cooldown_s``.
     ``cricket_gym.evaluate.fig7_rule`` mirrors them."""

@@ -40,7 +40,7 @@ SWITCH = "cricket_gym/CricketModeSwitch-v0"
 RISES_HT = (1.0, 2.0, 3.0, 4.0)
 #: Held-out rises, values no training episode had exactly: 0.83 and 1.37 h_t inside the
 #: stairs policy's training range (0.6-1.4 h_t, ``configs/train/ppo.yml``; the gait-tuning
-#: policy's is 0.6-1 h_t), 2.61 and 3.43 h_t above what the scripted gait climbs (up to 2 h_t).
+#: policy's is 0.6-1 h_t), 2.61 and 3.43 h_t above both training ranges.
 HELD_OUT_HT = (0.83, 1.37, 2.61, 3.43)
 COURSE_SEED0 = 10_000
 

@@ -141,25 +141,26 @@ def fig7_rule(
     ahead), then roll again.
 
     ``factor``, ``window_s``, ``walk_m`` and ``roll_hold_s`` default to
-    ``rust_env/src/mode_switch.rs``'s ``ModeSwitchParams`` (``threshold_factor``,
+    ``rust_env/src/locomotion/mode_switch.rs``'s ``ModeSwitchParams`` (``threshold_factor``,
     ``window_s``, ``walk_distance_m``, ``cooldown_s``), and this mirrors its state machine
-    on the environment's decision period. The factor and window defaults were measured
-    against factors of 0.8-2 and windows of 1-5 s with ``tools/sweep_fig7.py``
-    (docs/results/README.md, session 16).
+    on the environment's decision period. The factor and window defaults are measured
+    against factors of 0.8-2 and windows of 1-5 s by ``tools/sweep_fig7.py`` (its docstring
+    has the commands, docs/results/README.md the figures).
 
     After a walk, E_R is compared with T_R only once the robot has rolled for
-    ``roll_hold_s`` (the state machine's cooldown; ASSUMPTION, measured in session 15): E_R
-    over the first 2 s of rolling includes the change from the climb's stance into the
-    rolling posture (598-602 J/m after a 1.5 h_t block, against 478 J/m predicted for
-    walking on the flat top; 417 J/m by 3 s), and the rule walked again on the flat top,
-    where the walking loops could not start from that stance. With holds of 0, 1, 2, 3 and
-    5 s, 2, 2, 4, 4 and 4 of 4 single-block courses at 1.5 h_t reached the goal; 3 s keeps a
-    second in hand.
+    ``roll_hold_s`` (the state machine's cooldown; ASSUMPTION): E_R over the first 2 s of
+    rolling includes the change from the climb's stance into the rolling posture (598-602
+    J/m after a 1.5 h_t block, against 478 J/m predicted for walking on the flat top; 417
+    J/m by 3 s), so with a shorter hold the rule walks again on the flat top, where the
+    walking loops cannot start from that stance. With holds of 0, 1, 2, 3 and 5 s
+    (``fig7_rule(roll_hold_s=H)`` on the single-block courses of ``tools/sweep_fig7.py
+    --block 1.5 --seeds 1,2,3,7``), 2, 2, 4, 4 and 4 of the 4 courses reach the goal; 3 s
+    keeps a second in hand.
 
     The one difference from the state machine: the vehicle length is measured as forward
     progress along the course (``info["progress_m"]``), not path length: a climb's body
     shifts back and forth, and at 3 h_t its path passes 0.94 m with only the front legs up,
-    where rolling again ends in body contact (measured in session 14).
+    where rolling again ends in body contact.
     """
     state: dict[str, Any] = {}
 

@@ -276,7 +276,7 @@ def test_discrete_action_must_be_an_integer_in_range() -> None:
 
 def test_the_walking_mode_walks_on_flat_ground() -> None:
     # The course starts on flat ground: walking there takes the paper's movement loops (one
-    # stride a cycle), at walking's cost, not rolling's; it used to hold still.
+    # stride a cycle), at walking's cost, not rolling's.
     env = gym.make("cricket_gym/CricketModeSwitch-v0")
     env.reset(seed=10000)
     for _ in range(30):
@@ -344,7 +344,7 @@ def test_the_scripted_gait_climbs_1_ht_inside_the_environments(env_id: str) -> N
 
 
 def test_a_gait_failure_ends_the_episode_as_a_failure() -> None:
-    # 3.5 h_t is beyond the scripted gait (issue 3): when it gives up, the residual episode
+    # 3.5 h_t is beyond the scripted gait: when it gives up, the residual episode
     # terminates on the next step with the fall penalty, long before the time limit; with
     # terminate_on_gait_failure off it runs on, holding the last targets.
     env = gym.make(STAIRS, rise=3.5)
@@ -409,10 +409,10 @@ def _run_fig7_rule(config: dict, seed: int, steps: int) -> tuple[int, bool, list
 
 
 def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> None:
-    # Course 10000 rolls about 3.7 m to a block of about 3.5 h_t, beyond the scripted gait
-    # (issue 3); the Fig. 7 rule walks there and the climb gives up. The episode then ends as
-    # a failure instead of holding still until the 150 s limit (the walk, measured in
-    # progress, would never end); with terminate_on_gait_failure off it holds.
+    # Course 10000 rolls about 3.7 m to a block of about 3.5 h_t, beyond the scripted gait;
+    # the Fig. 7 rule walks there and the climb gives up. The episode then ends as a
+    # failure; with terminate_on_gait_failure off the robot holds still (and the walk,
+    # measured in progress, never ends before the 150 s limit).
     n, terminated, infos = _run_fig7_rule({}, 10000, 150)
     info = infos[-1]
     assert terminated, info
@@ -436,10 +436,8 @@ def test_the_fig7_rule_rolls_walks_over_a_block_until_it_is_cleared_and_rolls_on
     # stalls against the block (rolling mounts about 1.3 h_t), walks (back off the edge, then
     # the scripted climb from the stairs task's start distance) until the climb has all four
     # tracks on the block (obstacle_cleared), and rolls again to the goal: two switches, no
-    # chattering. Before session 15 the walk ended after one vehicle length of progress,
-    # part way through the climb, or walked on over the top, and only 2.5 h_t got through.
-    # 3 h_t does not work this way yet (issue 3: those climbs fail in Phase 3 or end in body
-    # contact).
+    # chattering. 3 h_t is not among the rises: those climbs fail in Phase 3 or end in body
+    # contact.
     course = {
         "min_height_ht": rise_ht,
         "max_height_ht": rise_ht,
@@ -488,10 +486,9 @@ def test_the_mode_switch_charges_switch_penalty_to_the_period_a_switch_starts() 
 
 def test_the_walk_is_not_cleared_while_a_staircase_rises_ahead() -> None:
     # On a staircase the walk's climb goes up to the highest level the scan sees, which may
-    # be its first step. Marking that step cleared made the Fig. 7 rule roll on, stall at
-    # the next riser, back off the step and climb it again until the time limit (5 switches,
-    # cleared twice at the same place with a 0.15 m rise ahead). Cleared now means no rise
-    # left ahead.
+    # be its first step. Cleared means no rise left ahead: were that step marked cleared,
+    # the Fig. 7 rule would roll on, stall at the next riser, back off the step and climb it
+    # again until the time limit.
     course = {"min_height_ht": 1.5, "max_height_ht": 1.5, "stairs_probability": 1.0}
     _, _, infos = _run_fig7_rule({"course": course | {"length_m": 6.0}}, 2, 150)
     for info in infos:

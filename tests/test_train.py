@@ -1,4 +1,4 @@
-"""Training, resuming, evaluating and the benchmark's tables (issue 5)."""
+"""Training, resuming, evaluating and the benchmark's tables."""
 
 from __future__ import annotations
 

@@ -10,8 +10,8 @@ course, and over those that reached the goal), switches per course and how the o
 ended: a termination (``tipped``, ``body_contact``, ``time_limit``) or a gait failure, by
 where the gait gave up (``phase3``: a Phase 3 rear lift; ``pose``: no track pitch reaches a
 pose; ``lift``: a lift refused outside Phase 3, as the flat-ground walking loops' first lift;
-``other``). ``--json FILE`` also writes every episode. This measured the defaults (factor 1,
-window 1 s) in session 16 (docs/results/README.md, "The rule's defaults"):
+``other``). ``--json FILE`` also writes every episode. These runs measure the defaults (factor 1,
+window 1 s; figures in docs/results/README.md, "The rule's defaults"):
 
     .venv/bin/python tools/sweep_fig7.py --factors 0.8 1 1.25 1.5 2 --windows 1 2 3 5 \
         --seeds 100-119,10000-10019

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Random search over the climbing gait's parameters (`configs/gait/climb.yaml`).
 
-How session 7 chose the values in `configs/gait/climb.yaml` (docs/results/README.md):
+By default, two stages (docs/results/README.md has the searches behind the tuned values in
+`configs/gait/climb.yaml`):
 
 1. ``--samples`` random configurations, each parameter drawn from its list in ``SPACE``
    (the others keep their `configs/` values), climb the rises of ``--rises`` (nominal
@@ -14,11 +15,12 @@ How session 7 chose the values in `configs/gait/climb.yaml` (docs/results/README
 With ``--around '{"body_height_m": 0.28, ...}'`` step 1 instead tries every one-parameter change
 of that configuration (the neighbours of a finalist), and step 2 takes the best of them.
 
-With ``--hill '{...}'`` (how session 8 tuned ``step_up``) a coordinate search runs from that
-configuration instead: every one-parameter change is climbed, a change that raises the score is
-kept, and the search repeats until none does. The score is 2 × the clean nominal climbs of
-``--rises``, plus the clean climbs of ``--dr`` randomised robots at 1 h_t, plus half of theirs at
-2 h_t; a climb is clean if it succeeds with a margin above 0.003 m and no body contact.
+With ``--hill '{...}'`` (the search behind the ``step_up`` values) a coordinate search runs
+from that configuration instead: every one-parameter change is climbed, a change that raises
+the score is kept, and the search repeats until none does. The score is 2 × the clean nominal
+climbs of ``--rises``, plus the clean climbs of ``--dr`` randomised robots at 1 h_t, plus half
+of theirs at 2 h_t; a climb is clean if it succeeds with a margin above 0.003 m and no body
+contact.
 
 Each climb is `cargo run --release --example climb` on a copy of `configs/` in a temporary
 folder (``CRICKET_CONFIG_DIR``), two at a time. Results go to ``--out`` as JSON lines.
@@ -62,8 +64,7 @@ SPACE: dict[str, list] = {
     "step_up.front_reach_m": [0.26, 0.28, 0.30, 0.33, 0.35, 0.38, 0.40, 0.45],
     "step_up.foot_y_m": [0.18, 0.20, 0.21, 0.23, 0.25, 0.27],
 }
-# (session 7's two rounds used the step_up values 0.20-0.25, 0-0.02, 0.07-0.12, 0.08-0.16,
-# 0.35-0.45 and 0.18-0.23; session 8's search added the rest.)
+# (Each list holds every value the searches behind configs/gait/climb.yaml tried.)
 
 LINE = re.compile(
     r"rise ([\d.]+): success (\w+) .*? t ([\d.]+)s E [\d.]+ J E/m ([\d.]+) margin (-?[\d.]+)"

@@ -7,11 +7,12 @@
 rise_ht: 1.0          # step rise in track heights h_t; a number or [low, high] drawn at reset (the paper: 1-4)
 tread_m: 0.6          # ASSUMPTION: tread depth, as configs/sim.yaml's stairs default (the paper is silent)
 n_steps: 1            # steps of the staircase (the paper climbs one)
-friction: 0.8         # ASSUMPTION: rubber track on concrete, as rust_env/src/terrain.rs DEFAULT_FRICTION
-randomize:            # domain randomisation, drawn from the reset seed; [1, 1] is off
-  mass_scale: [1.0, 1.0]
-  friction_scale: [1.0, 1.0]
-  motor_scale: [1.0, 1.0]      # scales K_t and K_emf of every motor together
+friction: 0.8         # ASSUMPTION: rubber track on concrete, as rust_env/src/physics/terrain.rs DEFAULT_FRICTION
+domain_randomization: false  # true: every reset draws the robot's scales from `randomize` (the keyword argument of the same name); false: the nominal robot
+randomize:            # domain-randomisation ranges: relative scales drawn from the reset seed when domain_randomization is true
+  mass_scale: [0.9, 1.1]       # ASSUMPTION: +-10 % on every link mass; legged_gym adds up to +-1 kg to its base, +-4.4 % of the Cricket's 22.6 kg (configs/robot/cricket.urdf), so this is wider
+  friction_scale: [0.8, 1.2]   # ASSUMPTION: +-20 % on terrain and belt friction, as legged_gym's friction range
+  motor_scale: [0.9, 1.1]      # ASSUMPTION: +-10 % on K_t and K_emf of every motor together (motor-to-motor spread; the paper is silent)
 max_tilt_rad: 0.8     # ASSUMPTION: 46 deg of body tilt is a fall (legged_gym ends episodes on base contact; we add tilt)
 terminate_on_body_contact: true
 terminate_on_gait_failure: true   # CricketStairs-v0 (residual) and CricketModeSwitch-v0 (walking): the scripted gait giving up ends the episode as a failure
@@ -44,10 +45,10 @@ efficiency:
   min_distance_m: 0.02         # divide by at least this distance
   success_bonus: 5.0
   failure_penalty: 5.0
-  switch_penalty: 0.0          # CricketModeSwitch-v0: reward -= this on each change of mode. ASSUMPTION, off: session 15 trained the 6000-step PPO with 0 / 0.1 / 0.2 / 0.3 (validation seeds 100-119: 72 / 88 / 28 / 1.1 switches per course at 610 / 410 / 550 / 1531 J/m); none both stopped chattering and kept the energy, so the knob is left for longer runs
+  switch_penalty: 0.0          # CricketModeSwitch-v0: reward -= this on each change of mode. ASSUMPTION, off: the 6000-step PPO of configs/train/ppo.yml trained with 0 / 0.1 / 0.2 / 0.3 makes 72 / 88 / 28 / 1.1 switches per course at 610 / 410 / 550 / 1531 J/m on validation seeds 100-119 (cricket-gym evaluate <run>/final.zip --episodes 20 --seed 100); none both stops chattering and keeps the energy, so the knob is left for longer runs
 
 # CricketModeSwitch-v0
-course:                        # rust_env/src/terrain.rs CourseSpec; its defaults are assumptions
+course:                        # rust_env/src/physics/terrain.rs CourseSpec; its defaults are assumptions
   length_m: 12.0
   min_height_ht: 0.0
   max_height_ht: 4.0

@@ -1,16 +1,20 @@
-# The scripted gait's parameters (Section III of the paper). Read by rust_env/src/gait.rs;
-# unknown keys are errors. ASSUMPTIONS: the paper gives none of these numbers; the values
-# below are what walks the simulated robot on flat ground with a positive stability margin
-# at every step (rust_env/tests/stance.rs, rust_env/src/gait.rs tests).
+# The scripted gait's parameters (Section III of the paper). Read by
+# rust_env/src/locomotion/params.rs (GaitParams); unknown keys are errors. ASSUMPTIONS: the
+# paper gives none of these numbers; the values below are what walks the simulated robot on
+# flat ground with a positive stability margin at every step (rust_env/tests/stance.rs).
+# "Tuned" values were chosen by climbing the simulated robot on copies of configs/
+# (`cargo run --release --example climb -- <rises>` with CRICKET_CONFIG_DIR, and
+# CRICKET_CLIMB_SCALES for a randomised robot; tools/tune_climb.py drives it); the searches
+# and their figures are in docs/results/README.md.
 stride_m: 0.06               # how far a leg moves forward in one movement loop
-clearance_m: 0.05            # how high a leg lifts (the joints' compliance eats 2-4 cm of it). Tuned in session 7 with the body settings below (tools/tune_climb.py; docs/results/README.md)
+clearance_m: 0.05            # how high a leg lifts (the joints' compliance eats 2-4 cm of it). Tuned with the body settings below (tools/tune_climb.py)
 body_shift_m: 0.07           # forward/backward body shift before the front/rear legs move
-max_joint_acc_rad_s2: 3.5    # joint acceleration limit of every quintic move (held constant, as the paper). Session 9, with rear_slide (nominal climbs at 0.5, 0.6, ..., 2.1 h_t; 30 randomised robots at 1, 1.5 and 2 h_t; the 45 corners): 3.5 climbed all 17 rises with a positive margin, 30 of 30 robots at each rise, 45 of 45 corners, 1 h_t in 52.8 s; 4.0 was faster (50.6 s) but lost 2 corners and a robot at 2 h_t; 3.0 took 55.5 s; 4.0-6.0 with faster slides reached the paper's 36-41 s but failed rises or dipped below zero margin (docs/results/README.md). Session 5 had chosen 3.0 over 2.0 and 3.5 on that session's gait
+max_joint_acc_rad_s2: 3.5    # joint acceleration limit of every quintic move (held constant, as the paper). Tuned: the most robust of a sweep over 3.0-6.0 rad/s² and slide speeds of 0.1-0.2 m/s (nominal climbs at 0.5, 0.6, ..., 2.1 h_t; 30 randomised robots at 1, 1.5 and 2 h_t; the 45 corners of the domain randomisation); higher limits climb faster, toward the paper's 36-41 s, but lose rises, margin or randomised robots
 min_stability_margin_m: 0.02 # a leg lifts only if the other three legs' margin is at least this
 settle_s: 0.1                # hold after each move
 walking_posture_fl: [0.0, 2.0, -1.6, -0.4]  # crouched posture with room to reach (rad)
 # Climbing (the phases of Fig. 4). ASSUMPTIONS as above: the paper gives no numbers.
-body_height_m: 0.27          # body-centre height above the mean support level: room for a front leg to fold over a riser (0.24 until session 7: tuned, see clearance_m; 0.28 climbed as well in session 8 but lost more of the domain-randomisation corners)
+body_height_m: 0.27          # body-centre height above the mean support level: room for a front leg to fold over a riser (tuned, see clearance_m; in the search 0.28 climbed as well but lost more of the domain-randomisation corners)
 body_clearance_m: 0.04       # gap kept between the body's underside and the terrain below it
 edge_margin_m: 0.0           # a planted track keeps this far (beyond its capsule radius) from the far edge of its level
 max_step_m: 0.45             # longest forward move of a leg in one loop (onto a step)
@@ -28,27 +32,26 @@ level_step_m: 0.10           # along one level a rear tip steps at most this far
 edge_clearance_m: 0.03       # a leg stepping onto a level first lifts its tip this far above that level (then swings at clearance_m above the terrain)
 max_side_shift_m: 0.08       # largest sideways body shift, tried only when forward/backward shifts cannot give a lift its margin (tuned, see clearance_m)
 min_supported_track_m: 0.15  # a planted track rests level on at least this much of its length (its forward part); the rest may overhang the edge it stepped past
-front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows); a front lift no body position gives it is planned with min_stability_margin_m alone (session 11: the short stance on a 0.6 m tread after a step-up)
+front_lift_margin_m: 0.03    # lift_margin_m for the front legs (a front leg stepping up needs the body as far forward as the margin allows); a front lift no body position gives it is planned with min_stability_margin_m alone (the short stance on a 0.6 m tread after a step-up needs it)
 rear_first: true             # Phase 1: walk the rear legs up close before the front legs step up (tuned, see clearance_m: with the rear legs back, a front lift over a riser above 1.3 h_t tilts the body onto the lifting leg)
-rear_slide: true             # ... and the rear tracks close up by sliding on the ground (belt driven, the legs following, the front tracks planted) instead of stepping 4 times (session 9: at the old acceleration limit 3.0, 1 h_t in 55.5 s instead of 73.0 s, and 30 of 30 randomised robots at 2 h_t instead of 23; docs/results/README.md)
-roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/climb.rs for why)
+rear_slide: true             # ... and the rear tracks close up by sliding on the ground (belt driven, the legs following, the front tracks planted) instead of stepping 4 times (false: four rear lifts; the slide measured faster and surer on randomised robots at 2 h_t)
+roll_phase2: true            # Phase 2 rolls on all four belts and slides planted tracks instead of walking (the paper walks; see rust_env/src/locomotion/climb.rs for why)
 slide_speed_m_s: 0.1          # peak belt speed of a sliding move, the legs following the belts (ASSUMPTION: half the rolling speed of roll.yaml); a roll has roll_speed_m_s
 riser_gap_m: 0.03            # a rear track's front end stops this far from the riser before it steps up
-# Faster-gait options (session 13), all on: measured in docs/results/README.md ("A faster gait").
-# Together they climb 1 h_t in 40.9 s, 2 h_t in 43.3 s and 3 h_t in 51.6 s (all off: 52.8, 57.5,
-# 64.4 s; the paper: 36, 41, 41.45 s), with all 28 nominal rises 0.5-3.2 h_t climbed, 1.2 h_t dipping
+# Faster-gait options, all on; each can be turned off here (docs/results/README.md, "A faster gait").
+# Together they climb 1 h_t in 40.9 s, 2 h_t in 43.3 s and 3 h_t in 51.6 s (`cricket-gym climb`; all
+# off: 52.8, 57.5, 64.4 s; the paper: 36, 41, 41.45 s), with all 28 nominal rises 0.5-3.2 h_t climbed, 1.2 h_t dipping
 # below zero margin (off: 27, 3.1 h_t dipping, 2.9 h_t failing), 58 of the 84 staircases to the top
 # (off: 62) and about as many randomised robots.
-swing_through: true          # a swing passes its lift waypoints in one move and its forward waypoints in another (trajectory::JointPath: quintic segments with continuous speed and acceleration) instead of stopping at each (1 h_t 45.7 s instead of 52.8 s by itself)
-retry_short_lifts: true      # a rear step-up whose measured margin falls short after the body shift is planned again (Phase 3 tries a few plans) instead of ending the climb (with the faster gait 2.9 h_t met 0.0194 m against 0.02 m)
-rear_lift_relief: true       # a rear lift outside Phase 3 with no plan for its full lift_margin_m is planned with less, as a front lift is (front_lift_margin_m; the faster gait stalled on the 3-step 0.6 m-tread staircase without it)
-roll_speed_m_s: 0.2          # peak belt speed of a roll (all four tracks together, the joints still): roll.yaml's rolling speed (ASSUMPTION; unset, a roll runs at slide_speed_m_s; 0.15 kept 3 h_t from climbing)
+swing_through: true          # a swing passes its lift waypoints in one move and its forward waypoints in another (trajectory::JointPath: quintic segments with continuous speed and acceleration) instead of stopping at each (by itself: 1 h_t in 45.7 s, against 52.8 s with every faster-gait option off)
+retry_short_lifts: true      # a rear step-up whose measured margin falls short after the body shift is planned again (Phase 3 tries a few plans) instead of ending the climb (without it the 2.9 h_t climb ends on a lift that meets 0.0194 m against 0.02 m)
+rear_lift_relief: true       # a rear lift outside Phase 3 with no plan for its full lift_margin_m is planned with less, as a front lift is (front_lift_margin_m; without it the gait stalls on the 3-step 0.6 m-tread staircase)
+roll_speed_m_s: 0.2          # peak belt speed of a roll (all four tracks together, the joints still): roll.yaml's rolling speed (ASSUMPTION; unset, a roll runs at slide_speed_m_s; at 0.15, 3 h_t does not climb)
 # Phase 3 of the rolling gait: the rear legs' step-up (ASSUMPTIONS). The body stands body_ahead_m past the
 # riser with the front tips front_reach_m ahead of it, at step_up.body_height_m over its supports, and the
-# first rear track lands foot_y_m from the centre line. Tuned in session 8 (docs/results/README.md): a
-# random search of these six values (120 samples, nominal robot, 1-2.5 h_t), then a coordinate search from
-# its best scored on nominal climbs at 1-2 h_t and randomised robots at 1 and 2 h_t; a second coordinate
-# search over five Phase 1 values changed none of them but body_height_m (0.28 scored higher on 16 robots,
-# lost on the 45 corners, not kept). Session 7's step-up (lift margin 0, side shift 0.12, foot_y 0.23, body
-# 0.22, ahead 0.16, reach 0.35) could not reach the ground with the rear legs from over a 2 h_t riser.
+# first rear track lands foot_y_m from the centre line. Tuned: a random search of these six values (120
+# samples, nominal robot, 1-2.5 h_t), then a coordinate search from its best scored on nominal climbs at
+# 1-2 h_t and randomised robots at 1 and 2 h_t (tools/tune_climb.py --hill '{...}' --rises 1 1.3 1.5 1.8 2
+# --dr 8); a coordinate search over five Phase 1 values from there kept them all (body_height_m 0.28
+# scored higher on 16 randomised robots but climbed fewer of the 45 corners).
 step_up: {lift_margin_m: 0.01, max_side_shift_m: 0.15, min_supported_track_m: 0.15, foot_y_m: 0.25, body_height_m: 0.28, body_ahead_m: 0.14, front_reach_m: 0.28}

@@ -1,4 +1,4 @@
-# The rolling controller's parameters (issue 3, item 3). Read by rust_env/src/rolling.rs;
+# The rolling controller's parameters. Read by rust_env/src/locomotion/rolling.rs (RollParams);
 # unknown keys are errors. The rolling posture itself is the robot's initial posture
 # (configs/robot/cricket.yaml, initial_posture_fl). Every rise-dependent quantity (flipper
 # angle, when a pair has mounted) is computed from the sensed step height, not from this file.
@@ -13,6 +13,6 @@ trigger_distance_m: 0.20     # a pair turns its tracks into flippers when an edg
 edge_clearance_m: 0.03       # a flipper's leading end is raised so its underside is this far above the step top (tuned; 0.3 h_t)
 max_flipper_pitch_rad: 0.8   # largest flipper elevation above the ground; with the 0.2196 m track and edge_clearance_m the flippers mount rises up to 0.2196·sin(0.8) − 0.03 = 0.128 m ≈ 1.3 h_t (assumption: the rolling mode is meant for rises up to about h_t; higher ones are for walking)
 mounted_tolerance_m: 0.01    # a pair has mounted when the terrain under its trailing track ends is within this of the sensed top level (assumption: 1 cm)
-max_joint_acc_rad_s2: 4.0    # joint acceleration limit of the reconfiguring moves (assumption: twice the walking gait's 2.0, configs/gait/climb.yaml; quick enough to finish within the trigger distance)
+max_joint_acc_rad_s2: 4.0    # joint acceleration limit of the reconfiguring moves (assumption: quick enough to finish within the trigger distance)
 stall_window_s: 1.5          # stall detection window (assumption: several times the 0.2 s belt/joint settling)
 stall_min_progress_m: 0.01   # stalled: over the window the body neither advanced nor rose by this much (assumption: 1 cm, far below 1.5 s of motion at any useful speed)

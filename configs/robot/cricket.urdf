@@ -4,7 +4,7 @@
 
   Kinematics: standard Denavit-Hartenberg parameters from Table I of the paper
   (link1 b=0 a=0 alpha=pi/2; link2 b=0.102 a=0.133; link3 b=0.0185 a=0.185;
-  link4 b=0.0285 a=0.2196), the same numbers as rust_env/src/kinematics.rs.
+  link4 b=0.0285 a=0.2196), the same numbers as rust_env/src/robot/kinematics.rs.
   Link i's frame is D-H frame F(i-1) rotated by theta_i about z; joint i (i=2..4) has
   origin xyz=(a(i-1), 0, b(i-1)), rpy=(alpha(i-1), 0, 0).
   Shoulder mount positions (+-0.135, +-0.100, 0.030) m are from HEBI's Cricket kit;

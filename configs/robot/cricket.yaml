@@ -1,5 +1,5 @@
 # The Cricket leg-tracked quadruped: what the URDF cannot say.
-# Read by rust_env/src/config.rs (unknown keys are errors). Units are SI.
+# Read by rust_env/src/robot/config.rs (RobotConfig; unknown keys are errors). Units are SI.
 #
 # ASSUMPTIONS. The paper (Wang & Ramirez-Serrano, AIM 2016) gives the D-H table, the energy model
 # and the gait, but no motor constants, gains or track numbers. Every number below is an
@@ -42,7 +42,7 @@ motor_models:
     supply_v: 24.0
     torque_limit_nm: 20.0
 # Rolling posture of the front-left leg: thigh down and forward, track link level with the ground.
-# The other legs take its mirror image through posture_sign (see rust_env/src/kinematics.rs).
+# The other legs take its mirror image through posture_sign (see rust_env/src/robot/kinematics.rs).
 initial_posture_fl: [0.0, 1.3, -0.5, -0.8]
 posture_sign:
   fl: [1.0, 1.0, 1.0, 1.0]
@@ -51,7 +51,7 @@ posture_sign:
   rr: [1.0, 1.0, 1.0, 1.0]
 # ki / integral_limit_nm: an optional integral term on the joint loop (servo actuators hold position
 # under load). Off (0) by default: on all four planted legs it makes the over-constrained stance fight
-# itself (tracks slid 10-20 cm in the climbing gait), measured in issue 3's work.
+# itself (with it on, the tracks slide 10-20 cm during a climb).
 joints:
   fl_joint1: {motor: x8_16, kp: 150.0, kd: 3.0, ki: 0.0, integral_limit_nm: 30.0}
   fl_joint2: {motor: x8_16, kp: 200.0, kd: 4.0, ki: 0.0, integral_limit_nm: 30.0}

@@ -54,9 +54,9 @@ cricket_gym/CricketModeSwitch-v0:
 
 cricket_gym:
   cricket_gym/CricketStairs-v0:
-    # the scripted gait climbs up to 2 h_t (issue 3); training draws rises around the
-    # benchmark's 1 h_t (0.6-1.4; until session 7, 0.6-1, which put 1 h_t at the edge), and
-    # randomises the robot as the benchmark does (cricket-gym bench)
+    # training draws rises around the benchmark's 1 h_t (0.6-1.4, so that 1 h_t is inside
+    # the range, not at its edge) and randomises the robot as the benchmark does
+    # (cricket-gym bench)
     env_kwargs: {rise: [0.6, 1.4], domain_randomization: true}
     eval_freq: 25000
     n_eval_episodes: 3

@@ -24,15 +24,6 @@ from .._core import ConfigError, InvalidInputError
 
 Obs = npt.NDArray[np.float32]
 
-#: Domain randomisation used by ``domain_randomization=True``: relative scales drawn at reset.
-#: ASSUMPTION: ±10 % mass and motor constants, ±20 % friction, the ranges legged_gym uses for
-#: friction and roughly its added-mass range relative to the Cricket's 14 kg.
-DEFAULT_RANDOMIZATION: dict[str, list[float]] = {
-    "mass_scale": [0.9, 1.1],
-    "friction_scale": [0.8, 1.2],
-    "motor_scale": [0.9, 1.1],
-}
-
 
 def _config_dir(config_dir: str | os.PathLike[str] | None) -> Path:
     from .. import CONFIG_DIR
@@ -135,7 +126,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         tread_m: float | None = None,
         n_steps: int | None = None,
         friction: float | None = None,
-        domain_randomization: bool | Mapping[str, Any] = False,
+        domain_randomization: bool | Mapping[str, Any] | None = None,
         config: str | os.PathLike[str] | Mapping[str, Any] | None = None,
         config_dir: str | os.PathLike[str] | None = None,
         render_mode: str | None = None,
@@ -197,7 +188,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         tread_m: float | None = None,
         n_steps: int | None = None,
         friction: float | None = None,
-        domain_randomization: bool | Mapping[str, Any] = False,
+        domain_randomization: bool | Mapping[str, Any] | None = None,
         config: str | os.PathLike[str] | Mapping[str, Any] | None = None,
         **task_kwargs: Any,
     ) -> list[str]:
@@ -207,13 +198,17 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         for name, value in (("tread_m", tread_m), ("n_steps", n_steps), ("friction", friction)):
             if value is not None:
                 over[name] = value
-        if domain_randomization is True:
-            over["randomize"] = DEFAULT_RANDOMIZATION
+        # True and False switch the ranges of configs/env/common.yaml's `randomize` on and
+        # off; a mapping overrides those ranges key by key and switches them on; None keeps
+        # the config's `domain_randomization`.
+        if isinstance(domain_randomization, bool):
+            over["domain_randomization"] = domain_randomization
         elif isinstance(domain_randomization, Mapping):
+            over["domain_randomization"] = True
             over["randomize"] = dict(domain_randomization)
-        elif domain_randomization is not False:
+        elif domain_randomization is not None:
             raise ConfigError(
-                "domain_randomization: expected True, False or a mapping of "
+                "domain_randomization: expected True, False, None or a mapping of "
                 f"mass_scale/friction_scale/motor_scale ranges, got {domain_randomization!r}"
             )
         over.update(cls.task_overrides(**task_kwargs))

@@ -63,7 +63,7 @@ class CricketStairsEnv(CricketEnv):
 
     ## Arguments
     ``gymnasium.make("cricket_gym/CricketStairs-v0", rise=1.0, tread_m=None, n_steps=None,
-    friction=None, domain_randomization=False, config=None, residual=True,
+    friction=None, domain_randomization=None, config=None, residual=True,
     residual_scale=None, render_mode=None)``: ``config`` is a YAML file or a mapping overriding
     ``configs/env/``; None keeps the file's value.
 

@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use std::hint::black_box;
 use std::time::Duration;
 
-use cricket_env::terrain::StairsSpec;
+use cricket_env::physics::terrain::StairsSpec;
 use cricket_env::{JointModel, Simulation, TerrainKind, N_JOINTS, N_TRACKS};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::time::Instant;
 
-use cricket_env::terrain::StairsSpec;
+use cricket_env::physics::terrain::StairsSpec;
 use cricket_env::{JointModel, SimConfig, Simulation, TerrainKind, N_JOINTS, N_TRACKS};
 
 const CONFIG_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");

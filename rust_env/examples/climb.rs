@@ -1,14 +1,14 @@
 //! Run the scripted climbing gait on single steps: `cargo run --release --example climb -- 1 2 3 4`
-//! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move, CRICKET_CONFIG_DIR to use
+//! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move, CRICKET_GYM_CONFIG_DIR to use
 //! another configs/ folder (for tuning the gait), CRICKET_CLIMB_SCALES="mass friction motor" to
 //! scale the robot as the environments' domain randomisation does, CRICKET_CLIMB_STEPS and
 //! CRICKET_CLIMB_TREAD (m) to climb a staircase.
-use cricket_env::climb::{run_climb, scale_robot, stairs_climb_setup_with};
-use cricket_env::terrain::StairsSpec;
+use cricket_env::locomotion::climb::{run_climb, scale_robot, stairs_climb_setup_with};
+use cricket_env::physics::terrain::StairsSpec;
 fn main() {
     let default_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs").to_string();
-    // CRICKET_CONFIG_DIR points the example at another configs/ (for tuning the gait).
-    let dir = std::env::var("CRICKET_CONFIG_DIR").unwrap_or(default_dir);
+    // CRICKET_GYM_CONFIG_DIR points the example at another configs/ (for tuning the gait).
+    let dir = std::env::var("CRICKET_GYM_CONFIG_DIR").unwrap_or(default_dir);
     let args: Vec<f64> = std::env::args()
         .skip(1)
         .map(|a| a.parse().unwrap())

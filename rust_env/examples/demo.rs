@@ -1,8 +1,8 @@
 //! `make demo` (until the Python layer has its own): roll the Cricket on flat ground into a
 //! stair of one track height, mounting it with the legs as flippers (`rust_env/src/rolling.rs`),
 //! and print the energy per joint and per metre (eqs. 3-8).
-use cricket_env::rolling::{RollController, RollParams};
-use cricket_env::terrain::StairsSpec;
+use cricket_env::locomotion::rolling::{RollController, RollParams};
+use cricket_env::physics::terrain::StairsSpec;
 use cricket_env::{SimConfig, Simulation, TerrainKind};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

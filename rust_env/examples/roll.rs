@@ -5,8 +5,8 @@
 //! the per-step trace (time, step energy, body x, body z) as CSV on stdout, and
 //! `CRICKET_ROLL_PARAMS=path.yaml` to use other parameters than `configs/gait/roll.yaml`.
 
-use cricket_env::rolling::{run_roll, RollParams};
-use cricket_env::terrain::StairsSpec;
+use cricket_env::locomotion::rolling::{run_roll, RollParams};
+use cricket_env::physics::terrain::StairsSpec;
 use cricket_env::{RobotConfig, SimConfig, Simulation, TerrainKind};
 
 fn main() -> cricket_env::Result<()> {

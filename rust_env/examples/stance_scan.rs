@@ -30,8 +30,8 @@
 //! the gait's kinematics ([`LegKinematics`]), margin ([`stability_margin`]) and track size.
 use std::f64::consts::PI;
 
-use cricket_env::kinematics::LegKinematics;
-use cricket_env::stability::stability_margin;
+use cricket_env::robot::kinematics::LegKinematics;
+use cricket_env::robot::stability::stability_margin;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

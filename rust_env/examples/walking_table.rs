@@ -1,6 +1,6 @@
 //! Rebuild `configs/walking_energy.yaml`, the walking-energy table of the mode switch, from
 //! the scripted climb: `cargo run --release --example walking_table [-- OUT]`.
-use cricket_env::climb::build_walking_table;
+use cricket_env::locomotion::climb::build_walking_table;
 
 /// The rises (h_t) of the table: the paper's four and the half steps between them.
 const RISES_HT: [f64; 8] = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0];

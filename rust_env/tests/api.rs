@@ -2,7 +2,7 @@
 //! determinism, terrain and energy bookkeeping.
 mod common;
 use common::*;
-use cricket_env::terrain::StairsSpec;
+use cricket_env::physics::terrain::StairsSpec;
 use cricket_env::{Error, JointModel, RobotConfig, SimConfig, Simulation, TerrainKind};
 
 #[test]

@@ -6,13 +6,13 @@
 //! succeed (see `docs/results/README.md`).
 mod common;
 use common::*;
-use cricket_env::climb::{
+use cricket_env::locomotion::climb::{
     build_walking_table, run_climb, scale_robot, stairs_climb_setup, stairs_climb_setup_with,
     ClimbReport, Climber, SETTLE_STEPS, START_BEFORE_RISER_M,
 };
-use cricket_env::gait::GaitParams;
-use cricket_env::mode_switch::WalkingEnergyTable;
-use cricket_env::terrain::StairsSpec;
+use cricket_env::locomotion::mode_switch::WalkingEnergyTable;
+use cricket_env::locomotion::params::GaitParams;
+use cricket_env::physics::terrain::StairsSpec;
 use cricket_env::Simulation;
 
 fn gait() -> GaitParams {
@@ -129,30 +129,29 @@ fn the_gait_climbs_a_1_3_ht_step() {
     assert_climbs(1.3);
 }
 
-/// 1.5 h_t climbs since session 7's tuning (`tools/tune_climb.py`): the rear legs walk up close
-/// before the front legs step up, with the body 3 cm higher. Before it, the first front lift
-/// tilted the body onto the lifting leg and was called off.
+/// 1.5 h_t climbs with the gait values found by `tools/tune_climb.py`: the rear legs walk up
+/// close before the front legs step up, with the body 3 cm higher (lower, the first front lift
+/// tilts the body onto the lifting leg and is called off).
 #[test]
 fn the_gait_climbs_a_1_5_ht_step() {
     assert_climbs(1.5);
 }
 
-/// 1.6 h_t climbs since session 8: a front track lifting high tips up about its wrist, lifts
-/// in parts of at most 0.2 m, and is aimed higher by what the joints' compliance lost (with
-/// session 7's gait values, too).
+/// 1.6 h_t climbs: a front track lifting high tips up about its wrist, lifts in parts of at
+/// most 0.2 m, and is aimed higher by what the joints' compliance lost.
 #[test]
 fn the_gait_climbs_a_1_6_ht_step() {
     assert_climbs(1.6);
 }
 
-/// 2 h_t climbs since session 8: the front tracks lift over the riser tipped up (in two parts),
+/// 2 h_t climbs: the front tracks lift over the riser tipped up (in two parts),
 /// and the rear legs step up from a stance retuned for it (`step_up` in `configs/gait/climb.yaml`).
 #[test]
 fn the_gait_climbs_a_2_ht_step() {
     assert_climbs(2.0);
 }
 
-/// 3 h_t climbs since session 10: the rear tracks stand steeply, tip down, in the step-up
+/// 3 h_t climbs: the rear tracks stand steeply, tip down, in the step-up
 /// stance (`Climber::steep_stance`): lying level they could not reach the ground from a body
 /// high enough to clear the riser's edge.
 #[test]
@@ -160,14 +159,14 @@ fn the_gait_climbs_a_3_ht_step_with_steep_rear_tracks() {
     assert_climbs(3.0);
 }
 
-/// 3.2 h_t climbs since session 12: the second rear leg's step-up finds its margin with the
+/// 3.2 h_t climbs: the second rear leg's step-up finds its margin with the
 /// front tracks staggered (the one on its side back, the other forward).
 #[test]
 fn the_gait_climbs_a_3_2_ht_step_with_staggered_front_tracks() {
     assert_climbs(3.2);
 }
 
-/// The faster-gait options (session 13, on in `configs/gait/climb.yaml`): a swing passing
+/// The faster-gait options (on in `configs/gait/climb.yaml`): a swing passing
 /// its waypoints without stopping (`swing_through`), rolls at the rolling speed, and
 /// re-planned short rear lifts climb 1 h_t in under 85 % of the time the gait takes with
 /// them off, with the same safety (positive margin at every step, no body contact, every
@@ -233,7 +232,7 @@ fn rear_lift_relief_lets_the_faster_gait_climb_a_short_tread_staircase() {
     );
 }
 
-/// 4 h_t does not climb yet (issue 3). Since session 12 the attempt gets through Phases 1
+/// 4 h_t does not climb yet. The attempt gets through Phases 1
 /// and 2 (the roll stops short of the edge, the rear tracks close up under the body and
 /// stand steeply, the body rises over the edge) and is refused at the first rear lift of
 /// Phase 3, with no body contact: no body position both gives the lift its margin and
@@ -337,13 +336,13 @@ fn a_lift_without_the_minimum_margin_is_refused_naming_the_leg() {
     );
 }
 
-/// A staircase is climbed one step at a time, each with the whole cycle (session 9): after a
+/// A staircase is climbed one step at a time, each with the whole cycle: after a
 /// step-up the front tracks slide forward to the next riser and Phase 1 starts again. Three
 /// 1 h_t steps, with the default 0.6 m treads and with 0.8 m treads: every track on the top
 /// tread, a positive margin at every control step, no body contact, and each step's three
 /// phases in order (1, 2, 3, then 1 again). On 0.6 m treads the stance after a step-up is
 /// short, and the next step's front lifts are planned with less than their full margin
-/// buffer (session 11; before it they were refused).
+/// buffer (with the full buffer they are refused).
 #[test]
 fn the_gait_climbs_a_three_step_staircase_step_by_step() {
     for tread_m in [StairsSpec::default().tread_m, 0.8] {

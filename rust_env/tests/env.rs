@@ -158,3 +158,65 @@ fn a_batch_shared_among_threads_matches_single_environments() {
     // Dropping a batch mid-episode closes every environment cleanly.
     drop(many);
 }
+
+/// Copy the folder `from` into `to`, recursively.
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let dest = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &dest);
+        } else {
+            std::fs::copy(entry.path(), dest).unwrap();
+        }
+    }
+}
+
+#[test]
+fn config_files_are_read_once_when_the_environment_is_made() {
+    // Every file an episode uses, overwritten with text that would fail to parse after the
+    // environment was made: if a reset read any of them again, it would fail or differ.
+    for task in [Task::Stairs, Task::ModeSwitch] {
+        let tmp = std::env::temp_dir().join(format!(
+            "cricket_env_read_once_{}_{task:?}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&tmp);
+        copy_dir(&dir(), &tmp);
+        let over: serde_yaml::Value = serde_yaml::from_str("{max_cycles: 2}").unwrap();
+        let mut env = BatchEnv::new(task, &tmp, &over, 1, None, false).unwrap();
+        // Residual actions for the stairs; roll, then walk, for the mode switch.
+        let action = |k: usize, i: usize| match task {
+            Task::ModeSwitch => (k / 3 % 2) as f64,
+            _ => 0.1 * ((k + i) % 3) as f64 - 0.1,
+        };
+        let before = run(&mut env, &[7], 8, action);
+        for file in [
+            "robot/cricket.yaml",
+            "robot/cricket.urdf",
+            "gait/climb.yaml",
+            "gait/roll.yaml",
+            "sim.yaml",
+            "walking_energy.yaml",
+            "env/common.yaml",
+            "env/stairs.yaml",
+            "env/mode_switch.yaml",
+        ] {
+            std::fs::write(tmp.join(file), "not: [valid").unwrap();
+        }
+        let after = run(&mut env, &[7], 8, action);
+        assert_eq!(before.len(), after.len(), "{task:?}");
+        assert_eq!(
+            before, after,
+            "{task:?}: the episode changed after its files were edited"
+        );
+        // A new environment made from the broken files fails with a config error.
+        let err = BatchEnv::new(task, &tmp, &over, 1, None, false).err();
+        std::fs::remove_dir_all(&tmp).ok();
+        assert!(
+            matches!(err, Some(cricket_env::Error::Config { .. })),
+            "{err:?}"
+        );
+    }
+}

@@ -1,7 +1,7 @@
 //! The loaded URDF model agrees with the D-H kinematics (eq. 1) of every leg.
 mod common;
 use common::*;
-use cricket_env::kinematics::LegKinematics;
+use cricket_env::robot::kinematics::LegKinematics;
 use cricket_env::{JointModel, Simulation, TerrainKind};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 

@@ -2,8 +2,8 @@
 //! as flippers, stalling against a 3 h_t step.
 mod common;
 use common::*;
-use cricket_env::rolling::{roll_energy_per_m, run_roll, RollParams, RollReport};
-use cricket_env::terrain::StairsSpec;
+use cricket_env::locomotion::rolling::{roll_energy_per_m, run_roll, RollParams, RollReport};
+use cricket_env::physics::terrain::StairsSpec;
 use cricket_env::{Error, JointModel, Simulation, TerrainKind};
 
 fn params() -> RollParams {

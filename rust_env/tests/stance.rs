@@ -2,8 +2,9 @@
 //! lifts after the body has moved the COM away from it (the gait's movement-loop primitive).
 mod common;
 use common::*;
-use cricket_env::gait::{Gait, GaitParams};
-use cricket_env::stance::{margin_without_leg, MoveRunner};
+use cricket_env::locomotion::gait::Gait;
+use cricket_env::locomotion::params::GaitParams;
+use cricket_env::locomotion::stance::{margin_without_leg, MoveRunner};
 use cricket_env::Simulation;
 use nalgebra::Vector3;
 

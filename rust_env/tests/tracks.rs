@@ -165,7 +165,7 @@ fn track_contact_forces_balance_the_robot() {
 
 #[test]
 fn rolling_into_a_high_step_stalls_and_the_meter_charges_for_it() {
-    use cricket_env::terrain::StairsSpec;
+    use cricket_env::physics::terrain::StairsSpec;
     // A 3 h_t riser at x = 1.0 m. The front tracks' belts climb the riser face (the conveyor
     // runs down the front curve), but the rear legs' knees then meet the riser and the robot
     // stalls there, belts still driving.

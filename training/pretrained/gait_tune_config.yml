@@ -1,7 +1,7 @@
 env_id: cricket_gym/CricketGaitTune-v0
 seed: 0
 command: .venv/bin/cricket-gym train --env cricket_gym/CricketGaitTune-v0 --seed 0
-  --run-dir runs/s9-gt --no-progress
+  --run-dir runs/gait_tune --no-progress
 hyperparameters:
   cricket_gym/CricketGaitTune-v0:
     n_envs: 2

@@ -1,7 +1,7 @@
 env_id: cricket_gym/CricketModeSwitch-v0
 seed: 0
 command: .venv/bin/cricket-gym train --env cricket_gym/CricketModeSwitch-v0 --seed
-  0 --run-dir runs/s14-ms2 --no-progress
+  0 --run-dir runs/mode_switch --no-progress
 hyperparameters:
   cricket_gym/CricketModeSwitch-v0:
     n_envs: 2

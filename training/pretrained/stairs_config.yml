@@ -1,7 +1,7 @@
 env_id: cricket_gym/CricketStairs-v0
 seed: 0
 command: .venv/bin/cricket-gym train --env cricket_gym/CricketStairs-v0 --seed 0 --run-dir
-  runs/s9-st --no-progress
+  runs/stairs --no-progress
 hyperparameters:
   cricket_gym/CricketStairs-v0:
     n_envs: 2

@@ -6,9 +6,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{in_range, non_negative, parse_yaml, positive, read_file};
 use crate::error::{Error, Result};
-use crate::terrain::CourseSpec;
+use crate::locomotion::climb::ClimbConfigs;
+use crate::locomotion::mode_switch::WalkingEnergyTable;
+use crate::locomotion::rolling::RollParams;
+use crate::physics::terrain::CourseSpec;
+use crate::yaml::{in_range, non_negative, parse_yaml, positive, read_file};
 
 /// The three tasks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -168,7 +171,10 @@ pub struct EnvConfig {
     pub n_steps: usize,
     /// Terrain friction coefficient.
     pub friction: f64,
-    /// Domain randomisation.
+    /// Whether each reset draws the robot's scales from [`EnvConfig::randomize`]; off, the
+    /// nominal robot.
+    pub domain_randomization: bool,
+    /// The domain-randomisation ranges (relative scales), used when `domain_randomization`.
     pub randomize: Randomization,
     /// Tilt (rad) of the body's up axis from vertical beyond which the robot has tipped.
     pub max_tilt_rad: f64,
@@ -431,4 +437,50 @@ mod tests {
             assert!(e.to_string().contains(field), "{text}: {e}");
         }
     }
+}
+
+/// Every file an environment's episodes use besides `configs/env/`, read and validated once
+/// when the environment is made and shared by its episodes: a reset does no file I/O, and
+/// editing a config file while the environment runs changes nothing in it.
+#[derive(Clone, Debug)]
+pub struct EnvFiles {
+    /// The robot, its URDF, the gait and the simulation.
+    pub climb: ClimbConfigs,
+    /// The rolling controller (`gait/roll.yaml`; the mode switch's rolling mode).
+    pub roll: RollParams,
+    /// The walking-energy table the mode switch predicts E_W from (mode switch only).
+    pub walking_table: Option<WalkingEnergyTable>,
+}
+
+impl EnvFiles {
+    /// Read the files of `task` under `config_dir`; `cfg` names the walking-energy table.
+    pub fn load(config_dir: &Path, task: Task, cfg: &EnvConfig) -> Result<Self> {
+        let climb = ClimbConfigs::load(config_dir)?;
+        let roll = RollParams::from_file(config_dir.join("gait").join("roll.yaml"))?;
+        let walking_table = match task {
+            Task::ModeSwitch => Some(load_table(cfg, config_dir)?),
+            Task::Stairs | Task::GaitTune => None,
+        };
+        Ok(EnvFiles {
+            climb,
+            roll,
+            walking_table,
+        })
+    }
+}
+
+fn load_table(cfg: &EnvConfig, dir: &Path) -> Result<WalkingEnergyTable> {
+    let path = dir.join(&cfg.walking_energy_table);
+    if !path.is_file() {
+        return Err(Error::config(
+            "walking_energy_table",
+            "walking_energy_table",
+            format!(
+                "{} does not exist; build it with `cargo run --release --example \
+                 walking_table` (the scripted climb over a grid of rises)",
+                path.display()
+            ),
+        ));
+    }
+    WalkingEnergyTable::from_file(path)
 }

@@ -11,17 +11,17 @@ pub mod config;
 mod tasks;
 mod worker;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use config::{EnvConfig, Range, Task};
+pub use config::{EnvConfig, EnvFiles, Range, Task};
 pub use tasks::{obs_names, ActionSpace, GAIT_TUNE_PARAMS};
 
 use crate::error::{Error, Result};
-use crate::sim::Simulation;
-use crate::terrain::TerrainBox;
+use crate::physics::sim::Simulation;
+use crate::physics::terrain::TerrainBox;
 use worker::{Cmd, Pool, Reply};
 
 /// Every observation entry is clipped to ±this (the observation spaces' bounds).
@@ -36,7 +36,7 @@ pub struct Info {
     pub flags: Vec<(&'static str, bool)>,
     /// Named optional texts (`termination`: why the episode ended).
     pub text: Vec<(&'static str, Option<String>)>,
-    /// Per-physics-step τ and θ̇ (see [`crate::sim::State::actuator_log`]), when enabled.
+    /// Per-physics-step τ and θ̇ (see [`crate::physics::sim::State::actuator_log`]), when enabled.
     pub actuator_log: Option<Vec<f64>>,
 }
 
@@ -173,8 +173,9 @@ impl BatchEnv {
         let cfg = EnvConfig::load(config_dir, task, overrides)?;
         // Build one simulation up front so that a bad robot or sim config is reported here,
         // and to size the observation.
-        let probe = tasks::probe(task, &cfg, config_dir)?;
-        let pool = Pool::new(task, &cfg, PathBuf::from(config_dir), n)?;
+        let files = std::sync::Arc::new(EnvFiles::load(config_dir, task, &cfg)?);
+        let probe = tasks::probe(task, &cfg, &files)?;
+        let pool = Pool::new(task, &cfg, files, n, tasks::episode)?;
         Ok(BatchEnv {
             task,
             cfg,

@@ -10,20 +10,22 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::config::{EnvConfig, Task};
+use super::config::{EnvConfig, EnvFiles, Range, Task};
 use super::worker::Ctx;
 use super::{Info, StepOut};
-use crate::climb::{stairs_climb_setup_with, Climber, SETTLE_STEPS, START_BEFORE_RISER_M};
-use crate::config::{RobotConfig, SimConfig};
-use crate::energy::SlidingEnergyWindow;
 use crate::error::{Error, Result};
-use crate::gait::{Gait, GaitParams};
-use crate::kinematics::{CRICKET_LOWER, CRICKET_UPPER};
-use crate::mode_switch::WalkingEnergyTable;
-use crate::rolling::{RollController, RollParams};
-use crate::sim::{EnergyState, Simulation, State, N_JOINTS, N_TRACKS};
-use crate::stance::{GaitClock, MoveRunner, StepHook};
-use crate::terrain::{StairsSpec, TerrainKind};
+use crate::locomotion::climb::{Climber, SETTLE_STEPS, START_BEFORE_RISER_M};
+use crate::locomotion::gait::Gait;
+use crate::locomotion::mode_switch::WalkingEnergyTable;
+use crate::locomotion::params::GaitParams;
+use crate::locomotion::rolling::{RollController, RollParams};
+use crate::locomotion::stance::{GaitClock, MoveRunner, StepHook};
+use crate::physics::config::SimConfig;
+use crate::physics::sim::{EnergyState, Simulation, State, N_JOINTS, N_TRACKS};
+use crate::physics::terrain::{StairsSpec, TerrainKind};
+use crate::robot::config::RobotConfig;
+use crate::robot::energy::SlidingEnergyWindow;
+use crate::robot::kinematics::{CRICKET_LOWER, CRICKET_UPPER};
 
 /// The gait parameters `CricketGaitTune-v0` sets, in action order.
 pub const GAIT_TUNE_PARAMS: [&str; 4] = [
@@ -61,13 +63,10 @@ pub(crate) struct Probe {
 }
 
 /// Build one episode's simulation (checks every config) and size the spaces.
-pub(crate) fn probe(task: Task, cfg: &EnvConfig, dir: &std::path::Path) -> Result<Probe> {
-    let setup = build(task, cfg, dir, 0)?;
+pub(crate) fn probe(task: Task, cfg: &EnvConfig, files: &EnvFiles) -> Result<Probe> {
+    let setup = build(task, cfg, files, 0)?;
     let n_scan = setup.sim.state().height_scan.len();
     let dt = setup.sim.sim_config().control_period_s();
-    if task == Task::ModeSwitch {
-        load_table(cfg, dir)?;
-    }
     Ok(Probe {
         obs_dim: obs_names(task, n_scan).len(),
         action: match task {
@@ -133,16 +132,25 @@ struct Setup {
     rise_ht: f64,
 }
 
-fn build(task: Task, cfg: &EnvConfig, dir: &std::path::Path, seed: u64) -> Result<Setup> {
+fn build(task: Task, cfg: &EnvConfig, files: &EnvFiles, seed: u64) -> Result<Setup> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let rise_ht = cfg.rise_ht.draw(rng.random());
     let r = &cfg.randomize;
-    let mass = r.mass_scale.draw(rng.random());
-    let friction = r.friction_scale.draw(rng.random());
-    let motor = r.motor_scale.draw(rng.random());
+    // The draws are taken whether or not randomisation is on, so that the course seed after
+    // them is the same either way.
+    let scale = |range: &Range, u: f64| {
+        if cfg.domain_randomization {
+            range.draw(u)
+        } else {
+            1.0
+        }
+    };
+    let mass = scale(&r.mass_scale, rng.random());
+    let friction = scale(&r.friction_scale, rng.random());
+    let motor = scale(&r.motor_scale, rng.random());
     let course_seed: u64 = rng.random::<u64>() >> 1;
     let tweak = |robot: &mut RobotConfig, sim: &mut SimConfig| {
-        crate::climb::scale_robot(robot, sim, mass, friction, motor)
+        crate::locomotion::climb::scale_robot(robot, sim, mass, friction, motor)
     };
     let (mut sim, gait) = match task {
         Task::Stairs | Task::GaitTune => {
@@ -153,12 +161,12 @@ fn build(task: Task, cfg: &EnvConfig, dir: &std::path::Path, seed: u64) -> Resul
                 friction: cfg.friction,
                 ..StairsSpec::default()
             };
-            stairs_climb_setup_with(dir, stairs, tweak)?
+            files.climb.stairs_setup(stairs, tweak)?
         }
         Task::ModeSwitch => {
-            let mut robot = RobotConfig::from_file(dir.join("robot").join("cricket.yaml"))?;
-            let gait = GaitParams::from_file(dir.join("gait").join("climb.yaml"))?;
-            let mut sc = SimConfig::from_file(dir.join("sim.yaml"))?;
+            let mut robot = files.climb.robot.clone();
+            let gait = files.climb.gait.clone();
+            let mut sc = files.climb.sim.clone();
             let mut spec = cfg.course.clone();
             spec.friction = cfg.friction;
             sc.terrain = TerrainKind::Course {
@@ -167,7 +175,10 @@ fn build(task: Task, cfg: &EnvConfig, dir: &std::path::Path, seed: u64) -> Resul
             };
             sc.start_xy_m = [0.0, 0.0];
             tweak(&mut robot, &mut sc);
-            (Simulation::new(robot, sc)?, gait)
+            (
+                Simulation::with_urdf(robot, sc, files.climb.urdf.clone())?,
+                gait,
+            )
         }
     };
     sim.reset(seed, None)?;
@@ -175,25 +186,9 @@ fn build(task: Task, cfg: &EnvConfig, dir: &std::path::Path, seed: u64) -> Resul
     Ok(Setup { sim, gait, rise_ht })
 }
 
-fn load_table(cfg: &EnvConfig, dir: &std::path::Path) -> Result<WalkingEnergyTable> {
-    let path = dir.join(&cfg.walking_energy_table);
-    if !path.is_file() {
-        return Err(Error::config(
-            "walking_energy_table",
-            "walking_energy_table",
-            format!(
-                "{} does not exist; build it with `cargo run --release --example \
-                 walking_table` (the scripted climb over a grid of rises)",
-                path.display()
-            ),
-        ));
-    }
-    WalkingEnergyTable::from_file(path)
-}
-
 /// Run one episode on the worker; returns when a reset or close interrupts it.
 pub(crate) fn episode(ctx: &mut Ctx<'_>, seed: u64) -> Result<()> {
-    let setup = build(ctx.task, &ctx.cfg, &ctx.config_dir, seed)?;
+    let setup = build(ctx.task, &ctx.cfg, &ctx.files, seed)?;
     match ctx.task {
         Task::Stairs => stairs_episode(ctx, setup),
         Task::GaitTune => gait_tune_episode(ctx, setup),
@@ -971,8 +966,13 @@ impl StepHook for Switcher<'_, '_> {
 
 fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     let Setup { mut sim, gait, .. } = setup;
-    let roll = RollParams::from_file(ctx.config_dir.join("gait").join("roll.yaml"))?;
-    let table = load_table(&ctx.cfg, &ctx.config_dir)?;
+    let roll = ctx.files.roll.clone();
+    let table = ctx.files.walking_table.clone().ok_or_else(|| {
+        Error::invalid(
+            "walking_energy_table",
+            "the mode switch was made without its table",
+        )
+    })?;
     settle(&mut sim)?;
     let cfg = ctx.cfg.clone();
     let goal = cfg.goal_fraction * sim.terrain().goal_x_m;
@@ -1057,7 +1057,7 @@ fn back_off(
     speed_m_s: f64,
     flat: f64,
 ) -> Result<()> {
-    let clear = |s: &State, t: &crate::terrain::Terrain| {
+    let clear = |s: &State, t: &crate::physics::terrain::Terrain| {
         let (x, y) = (s.body_pos[0], s.body_pos[1]);
         let lo = s
             .contact_points
@@ -1104,7 +1104,7 @@ fn walk_until_interrupted(
     roll: &RollParams,
     roll_speed_m_s: f64,
 ) -> Result<()> {
-    let flat = crate::mode_switch::ModeSwitchParams::default().min_rise_m;
+    let flat = crate::locomotion::mode_switch::ModeSwitchParams::default().min_rise_m;
     back_off(sw, sim, roll, roll_speed_m_s, flat)?;
     let q_walk = {
         let mut robot = sim.robot_config().clone();

@@ -1,9 +1,9 @@
 //! Each environment as a coroutine, and the few threads that run them.
 //!
-//! The scripted gait ([`crate::climb::Climber`]) is written as ordinary sequential code that
+//! The scripted gait ([`crate::locomotion::climb::Climber`]) is written as ordinary sequential code that
 //! steps the simulation deep inside nested loops; an environment must instead hand control
 //! back to the agent after every step. Each environment therefore runs its episodes in a
-//! stackful coroutine ([`corosensei`]), and the gait's [`crate::stance::StepHook`] suspends it
+//! stackful coroutine ([`corosensei`]), and the gait's [`crate::locomotion::stance::StepHook`] suspends it
 //! for the next action: the gait keeps its sequential code and the agent its `step()`.
 //! Every command resumes the coroutine once and gets exactly one reply.
 //!
@@ -14,20 +14,19 @@
 //! a simulation step (measured: docs/performance.md).
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, Receiver, RecvError, Sender};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
 use corosensei::stack::DefaultStack;
 use corosensei::{Coroutine, CoroutineResult, Yielder};
 
-use super::config::{EnvConfig, Task};
+use super::config::{EnvConfig, EnvFiles, Task};
 use super::{RenderData, StepOut};
 use crate::error::{Error, Result};
-use crate::sim::Simulation;
+use crate::physics::sim::Simulation;
 
 /// How long a waiting thread polls its channel (yielding the CPU between polls) before it
 /// sleeps. Waking a sleeping thread costs about 100 µs on this class of VM; during stepping
@@ -73,6 +72,11 @@ pub(crate) enum Reply {
     Err(Error),
 }
 
+/// What an environment runs for each reset: one episode from the seed, returning when a reset
+/// or close interrupts it (the task code, `super::tasks::episode`, handed in by the caller so
+/// that this module does not depend on the tasks).
+pub(crate) type EpisodeFn = fn(&mut Ctx<'_>, u64) -> Result<()>;
+
 /// The environment's side, inside its coroutine: how it suspends for the next command, and
 /// its configuration, passed to the task code.
 pub(crate) struct Ctx<'y> {
@@ -87,7 +91,8 @@ pub(crate) struct Ctx<'y> {
     /// A command waits for its reply.
     owed: bool,
     pub cfg: EnvConfig,
-    pub config_dir: PathBuf,
+    /// The config files, read once when the environment was made.
+    pub files: Arc<EnvFiles>,
     pub task: Task,
 }
 
@@ -162,15 +167,27 @@ pub(crate) struct Env {
 
 // SAFETY: `Coroutine` is not `Send` because Rust cannot see what a suspended stack holds.
 // This one only ever holds this crate's own values (the `Ctx` with its config, a
-// `Simulation`, the gait's planner, the task's state), which are all `Send` (they lived on
-// their own `std::thread` before the coroutines), and it keeps no reference to
-// thread-local data across a suspension. The `Yielder` is only used from inside the
-// coroutine, on whichever thread resumed it.
+// `Simulation`, the gait's planner, the task's state), which are all `Send` (checked for the
+// config, the files and the simulation below), and it keeps no reference to thread-local
+// data across a suspension. The `Yielder` is only used from inside the coroutine, on
+// whichever thread resumed it.
 unsafe impl Send for Env {}
+
+const _: () = {
+    const fn assert_send<T: Send>() {}
+    assert_send::<EnvConfig>();
+    assert_send::<Arc<EnvFiles>>();
+    assert_send::<Simulation>();
+};
 
 impl Env {
     /// A new environment of `task`, waiting for its first command.
-    pub fn new(task: Task, cfg: EnvConfig, config_dir: PathBuf) -> Result<Env> {
+    pub fn new(
+        task: Task,
+        cfg: EnvConfig,
+        files: Arc<EnvFiles>,
+        episode: EpisodeFn,
+    ) -> Result<Env> {
         let stack = DefaultStack::new(STACK_BYTES)
             .map_err(|e| Error::invalid("n_envs", format!("cannot allocate a stack: {e}")))?;
         let co = Coroutine::with_stack(stack, move |yielder: &Yielder<Cmd, Reply>, first| {
@@ -181,10 +198,10 @@ impl Env {
                 pending: None,
                 owed: false,
                 cfg,
-                config_dir,
+                files,
                 task,
             };
-            main_loop(&mut ctx);
+            main_loop(&mut ctx, episode);
         });
         Ok(Env { co, dead: false })
     }
@@ -289,11 +306,17 @@ pub(crate) struct Pool {
 
 impl Pool {
     /// `n` environments of `task`.
-    pub fn new(task: Task, cfg: &EnvConfig, config_dir: PathBuf, n: usize) -> Result<Pool> {
+    pub fn new(
+        task: Task,
+        cfg: &EnvConfig,
+        files: Arc<EnvFiles>,
+        n: usize,
+        episode: EpisodeFn,
+    ) -> Result<Pool> {
         let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
         let threads = n.clamp(1, cores.max(1));
         let envs = (0..n)
-            .map(|_| Env::new(task, cfg.clone(), config_dir.clone()).map(Mutex::new))
+            .map(|_| Env::new(task, cfg.clone(), files.clone(), episode).map(Mutex::new))
             .collect::<Result<Vec<_>>>()?;
         let mut helpers = Vec::with_capacity(threads - 1);
         for h in 1..threads {
@@ -378,7 +401,7 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
-fn main_loop(ctx: &mut Ctx) {
+fn main_loop(ctx: &mut Ctx, episode: EpisodeFn) {
     loop {
         let cmd = match ctx.pending.take() {
             Some(c) => c,
@@ -388,7 +411,7 @@ fn main_loop(ctx: &mut Ctx) {
         match cmd {
             Cmd::Close => return,
             Cmd::Reset(seed) => {
-                let r = catch_unwind(AssertUnwindSafe(|| super::tasks::episode(ctx, seed)));
+                let r = catch_unwind(AssertUnwindSafe(|| episode(ctx, seed)));
                 let err = match r {
                     Ok(Ok(())) | Ok(Err(Error::Interrupted(_))) => None,
                     Ok(Err(e)) => Some(e),

@@ -5,7 +5,7 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::sim::EnergyState;
+use crate::physics::sim::EnergyState;
 use crate::{Error, State};
 
 use super::errors::{to_py_err, ErrorKind};

@@ -12,7 +12,7 @@ use pyo3::types::{PyDict, PyList};
 use super::errors::{to_py_err, ErrorKind};
 use super::guarded;
 use crate::env::{obs_names, ActionSpace, BatchEnv, Info, RenderData, Reset, StepOut, Task};
-use crate::sim::ACTUATOR_LOG_WIDTH;
+use crate::physics::sim::ACTUATOR_LOG_WIDTH;
 
 /// N environments of one task (`stairs`, `gait_tune` or `mode_switch`).
 ///

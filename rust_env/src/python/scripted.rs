@@ -1,6 +1,6 @@
-//! The scripted runs, one call each: the climbing gait on stairs ([`crate::climb::run_climb`])
-//! and the rolling controller on flat ground or into one step ([`crate::rolling::run_roll`]).
-//! The climb builds its simulation with [`crate::climb::stairs_climb_setup`], the roll as
+//! The scripted runs, one call each: the climbing gait on stairs ([`crate::locomotion::climb::run_climb`])
+//! and the rolling controller on flat ground or into one step ([`crate::locomotion::rolling::run_roll`]).
+//! The climb builds its simulation with [`crate::locomotion::climb::stairs_climb_setup`], the roll as
 //! `rust_env/examples/roll.rs` does; both run with the GIL released
 //! and return a dict of floats, strings and NumPy arrays.
 
@@ -10,10 +10,12 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::climb::{run_climb as core_run_climb, stairs_climb_setup, ClimbReport, SETTLE_STEPS};
-use crate::mode_switch::ModeSwitchParams;
-use crate::rolling::{run_roll as core_run_roll, RollParams, RollReport};
-use crate::terrain::StairsSpec;
+use crate::locomotion::climb::{
+    run_climb as core_run_climb, stairs_climb_setup, ClimbReport, SETTLE_STEPS,
+};
+use crate::locomotion::mode_switch::ModeSwitchParams;
+use crate::locomotion::rolling::{run_roll as core_run_roll, RollParams, RollReport};
+use crate::physics::terrain::StairsSpec;
 use crate::{Error, RobotConfig, SimConfig, Simulation, TerrainKind};
 
 use super::convert::energy_dict;

@@ -1,5 +1,5 @@
-//! Configuration: what the URDF cannot say about the robot (`configs/robot/cricket.yaml`)
-//! and how the simulation runs (`configs/sim.yaml`).
+//! What the URDF cannot say about the robot (`configs/robot/cricket.yaml`): DC-motor
+//! constants per joint, PD gains, track drives, h_t and the initial posture.
 //!
 //! Files are YAML read into typed structures that reject unknown keys; every error names the
 //! dotted path of the field (through `serde_path_to_error`) and what was expected. Numbers the
@@ -8,11 +8,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::terrain::TerrainKind;
+use crate::yaml::{non_negative, parse_yaml, positive, read_file};
 
 /// A DC motor model, with gearing folded in (joint-side constants, SI units).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -139,146 +138,6 @@ pub struct RobotConfig {
     /// Which file this came from (for messages).
     #[serde(skip)]
     pub source_name: String,
-}
-
-/// Joint model used for the legs inside rapier.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum JointModel {
-    /// Reduced-coordinate articulation: joints never separate.
-    Multibody,
-    /// Impulse-based constraints between free bodies: faster, small separation under load.
-    Impulse,
-}
-
-/// How the simulation runs (`configs/sim.yaml`); all fields have defaults.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SimConfig {
-    /// Physics time step (s).
-    pub dt_s: f64,
-    /// Physics steps per control period (`step()` call).
-    pub substeps: usize,
-    /// Multibody or impulse joints.
-    pub joint_model: JointModel,
-    /// rapier's solver iterations (substeps) per physics step.
-    pub solver_iterations: usize,
-    /// rapier's internal PGS iterations per solver iteration: cheaper than substeps, and what
-    /// keeps impulse joints closed (measured: 11 mm → 3.8 mm peak separation from 1 to 2).
-    pub pgs_iterations: usize,
-    /// rapier's internal stabilization (unbiased relax) iterations per substep. 0 measured
-    /// 8 % fewer instructions and less joint play than rapier's default of 1 (callgrind).
-    pub stabilization_iterations: usize,
-    /// Continuous collision detection. Off by default: at the robot's speeds (a fall from a
-    /// step moves about 1 cm per 5 ms step against 5 cm track radii) nothing can tunnel, and
-    /// it costs about 3 % of the step (callgrind).
-    pub ccd: bool,
-    /// Gravity (m/s², along −Z).
-    pub gravity_m_s2: f64,
-    /// The terrain.
-    pub terrain: TerrainKind,
-    /// Where the body centre starts (x, y), metres; z is set so the tracks rest on the ground.
-    pub start_xy_m: [f64; 2],
-    /// Forward offsets of the height scan (m, in the body's heading frame).
-    pub scan_forward_m: Vec<f64>,
-    /// Lateral offsets of the height scan (m).
-    pub scan_lateral_m: Vec<f64>,
-    /// A body speed above this (m/s) is a physics blow-up.
-    pub max_linear_speed_m_s: f64,
-    /// A link angular speed above this (rad/s) is a physics blow-up.
-    pub max_angular_speed_rad_s: f64,
-    /// A contact penetration deeper than this (m) is a physics blow-up.
-    pub max_penetration_m: f64,
-    /// A joint separation larger than this (m) is a physics blow-up.
-    pub max_joint_separation_m: f64,
-    /// Relative scale on every link mass (domain randomisation hook; 1 = nominal).
-    pub mass_scale: f64,
-    /// Relative scale on every friction coefficient (1 = nominal).
-    pub friction_scale: f64,
-    /// Uniform noise (± rad) added to the initial posture, drawn from the reset seed.
-    pub init_joint_noise_rad: f64,
-}
-
-impl Default for SimConfig {
-    fn default() -> Self {
-        SimConfig {
-            dt_s: 0.005,
-            substeps: 4,
-            joint_model: JointModel::Impulse,
-            solver_iterations: 1,
-            pgs_iterations: 6,
-            stabilization_iterations: 0,
-            ccd: false,
-            gravity_m_s2: 9.81,
-            terrain: TerrainKind::Flat,
-            start_xy_m: [0.0, 0.0],
-            scan_forward_m: (0..12).map(|i| 0.1 * i as f64).collect(),
-            scan_lateral_m: vec![0.0],
-            max_linear_speed_m_s: 20.0,
-            max_angular_speed_rad_s: 100.0,
-            max_penetration_m: 0.05,
-            max_joint_separation_m: 0.05,
-            mass_scale: 1.0,
-            friction_scale: 1.0,
-            init_joint_noise_rad: 0.0,
-        }
-    }
-}
-
-/// `v` must be finite and > 0; else a config error naming `field`.
-pub(crate) fn positive(src: &str, field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::config(
-            src,
-            field,
-            format!("must be a finite number > 0, got {v}"),
-        ))
-    }
-}
-
-/// `v` must be finite and >= 0; else a config error naming `field`.
-pub(crate) fn non_negative(src: &str, field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::config(
-            src,
-            field,
-            format!("must be a finite number >= 0, got {v}"),
-        ))
-    }
-}
-
-/// Parse YAML (JSON is YAML too) into `T`, naming the failing field's dotted path.
-pub fn parse_yaml<T: DeserializeOwned>(text: &str, source_name: &str) -> Result<T> {
-    let de = serde_yaml::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        Error::config(source_name, path, e.into_inner().to_string())
-    })
-}
-
-/// `v` must be finite and in `(lo, hi]`; else a config error naming `field`.
-pub(crate) fn in_range(src: &str, field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
-    if v.is_finite() && v > lo && v <= hi {
-        Ok(())
-    } else {
-        Err(Error::config(
-            src,
-            field,
-            format!("must be in ({lo}, {hi}], got {v}"),
-        ))
-    }
-}
-
-/// A text file's contents; an I/O error names the path.
-pub(crate) fn read_file(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })
 }
 
 impl RobotConfig {
@@ -447,105 +306,5 @@ impl RobotConfig {
             }
         }
         q
-    }
-}
-
-impl SimConfig {
-    /// Load and validate a simulation YAML file.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
-        let path = path.as_ref();
-        Self::from_yaml(&read_file(path)?, &path.display().to_string())
-    }
-
-    /// Parse and validate simulation YAML (or JSON) text.
-    pub fn from_yaml(text: &str, source_name: &str) -> Result<Self> {
-        let cfg: SimConfig = if text.trim().is_empty() {
-            SimConfig::default()
-        } else {
-            parse_yaml(text, source_name)?
-        };
-        cfg.validate(source_name)?;
-        Ok(cfg)
-    }
-
-    /// Check ranges.
-    pub fn validate(&self, src: &str) -> Result<()> {
-        positive(src, "dt_s", self.dt_s)?;
-        if self.dt_s > 0.02 {
-            return Err(Error::config(
-                src,
-                "dt_s",
-                format!(
-                    "must be at most 0.02 s for a stable PD loop, got {}",
-                    self.dt_s
-                ),
-            ));
-        }
-        if self.substeps == 0 || self.substeps > 1000 {
-            return Err(Error::config(src, "substeps", "must be in 1..=1000"));
-        }
-        if self.solver_iterations == 0 || self.solver_iterations > 100 {
-            return Err(Error::config(
-                src,
-                "solver_iterations",
-                "must be in 1..=100",
-            ));
-        }
-        non_negative(src, "gravity_m_s2", self.gravity_m_s2)?;
-        positive(src, "max_linear_speed_m_s", self.max_linear_speed_m_s)?;
-        positive(src, "max_angular_speed_rad_s", self.max_angular_speed_rad_s)?;
-        positive(src, "max_penetration_m", self.max_penetration_m)?;
-        positive(src, "max_joint_separation_m", self.max_joint_separation_m)?;
-        positive(src, "mass_scale", self.mass_scale)?;
-        positive(src, "friction_scale", self.friction_scale)?;
-        non_negative(src, "init_joint_noise_rad", self.init_joint_noise_rad)?;
-        if self.init_joint_noise_rad > 0.5 {
-            return Err(Error::config(
-                src,
-                "init_joint_noise_rad",
-                format!("must be in [0, 0.5] rad, got {}", self.init_joint_noise_rad),
-            ));
-        }
-        let terrain_check = match &self.terrain {
-            TerrainKind::Flat => Ok(()),
-            TerrainKind::Stairs(spec) => spec.validate(),
-            TerrainKind::Course { spec, .. } => spec.validate(),
-        };
-        if let Err(e) = terrain_check {
-            return Err(match e {
-                Error::InvalidInput { name, message } => {
-                    Error::config(src, format!("terrain.{name}"), message)
-                }
-                other => other,
-            });
-        }
-        if self.start_xy_m.iter().any(|v| !v.is_finite()) {
-            return Err(Error::config(src, "start_xy_m", "must be finite"));
-        }
-        if self.scan_forward_m.is_empty() || self.scan_lateral_m.is_empty() {
-            return Err(Error::config(
-                src,
-                "scan_forward_m",
-                "the scan needs at least one forward and one lateral offset",
-            ));
-        }
-        if self
-            .scan_forward_m
-            .iter()
-            .chain(&self.scan_lateral_m)
-            .any(|v| !v.is_finite())
-        {
-            return Err(Error::config(
-                src,
-                "scan_forward_m",
-                "offsets must be finite",
-            ));
-        }
-        Ok(())
-    }
-
-    /// Simulated seconds per `step()` call.
-    pub fn control_period_s(&self) -> f64 {
-        self.dt_s * self.substeps as f64
     }
 }

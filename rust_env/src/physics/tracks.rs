@@ -21,7 +21,7 @@ use rapier3d::pipeline::{ContactModificationContext, PhysicsHooks};
 use rapier3d::prelude::{ColliderHandle, ColliderSet};
 use rapier3d::utils::OrthonormalBasis;
 
-use crate::config::{MotorModel, TrackConfig};
+use crate::robot::config::{MotorModel, TrackConfig};
 
 /// Per-track data the contact hook needs (copied in before each physics step).
 #[derive(Clone, Copy, Debug)]

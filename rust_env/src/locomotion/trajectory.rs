@@ -463,8 +463,8 @@ impl JointPath {
         let n = points.len() - 1;
         // A joint passes a waypoint at the central difference of its neighbours. Where it
         // turns back or stops there it may overshoot the waypoint a little (bounded in the
-        // tests); limiting the speeds as monotone interpolation does was tried and changed
-        // which climbs succeed (session 13: 2.8-3.2 h_t failed).
+        // tests). Limiting the speeds as monotone interpolation does makes 2.8-3.2 h_t fail
+        // (docs/results/README.md, "Tried and not kept").
         let vel = |i: usize, j: usize| {
             if i == 0 || i == n {
                 0.0

@@ -1,4 +1,4 @@
-//! Rolling on the tracks, with the legs as flippers to mount a step (issue 3, item 3).
+//! Rolling on the tracks, with the legs as flippers to mount a step.
 //!
 //! The belts drive at the commanded speed with the legs in the rolling posture (the robot's
 //! initial posture, `configs/robot/cricket.yaml`): every track level, the front tracks reaching
@@ -13,7 +13,7 @@
 //! sensed top level, the pair is on the tread and goes back to the rolling posture. The front
 //! pair mounts first; the rear pair does the same when it reaches the edge. Nothing depends on
 //! a per-height table: the flipper elevation comes from the sensed rise and the measured body
-//! pitch, the joint angles from the inverse kinematics ([`crate::kinematics::LegKinematics::ik`]).
+//! pitch, the joint angles from the inverse kinematics ([`crate::robot::kinematics::LegKinematics::ik`]).
 //!
 //! A rise the flippers cannot mount (above [`RollController::max_mountable_rise_m`],
 //! `track length · sin(max_flipper_pitch_rad) − edge_clearance_m` = 0.128 m with the defaults,
@@ -32,11 +32,11 @@ use std::path::Path;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{in_range, parse_yaml, read_file};
 use crate::error::{Error, Result};
-use crate::kinematics::LegKinematics;
-use crate::sim::{EnergyState, Simulation, State, N_JOINTS};
-use crate::trajectory::{JointLimits, JointPoint, JointTrajectory};
+use crate::locomotion::trajectory::{JointLimits, JointPoint, JointTrajectory};
+use crate::physics::sim::{EnergyState, Simulation, State, N_JOINTS};
+use crate::robot::kinematics::LegKinematics;
+use crate::yaml::{in_range, parse_yaml, read_file};
 
 /// Rolling controller parameters (`configs/gait/roll.yaml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -5,10 +5,11 @@
 //! position controller whose torque is clamped by the motor's torque-speed line and torque
 //! limit; that torque is applied to the two links of the joint (equal and opposite) and
 //! recorded for the energy meter, because rapier does not report motor torques of multibody
-//! joints. The belts are advanced by [`crate::tracks::BeltDrive`] and carried into rapier by
-//! [`crate::tracks::TrackHooks`]. After each physics step the state is checked for a blow-up.
+//! joints. The belts are advanced by [`crate::physics::tracks::BeltDrive`] and carried into rapier by
+//! [`crate::physics::tracks::TrackHooks`]. After each physics step the state is checked for a blow-up.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -17,12 +18,16 @@ use rapier3d::math::{Pose, Real, Rotation, Vector};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{urdf_rs, UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use crate::config::{read_file, JointModel, MotorModel, RobotConfig, SimConfig};
-use crate::energy::{EnergyMeter, MotorElectrical};
 use crate::error::{Error, Result};
-use crate::stability::stability_margin;
-use crate::terrain::{Terrain, TerrainKind};
-use crate::tracks::{accumulate_track_pair, BeltDrive, BeltState, TrackContactForces, TrackHooks};
+use crate::physics::config::{JointModel, SimConfig};
+use crate::physics::terrain::{Terrain, TerrainKind};
+use crate::physics::tracks::{
+    accumulate_track_pair, BeltDrive, BeltState, TrackContactForces, TrackHooks,
+};
+use crate::robot::config::{MotorModel, RobotConfig};
+use crate::robot::energy::{EnergyMeter, MotorElectrical};
+use crate::robot::stability::stability_margin;
+use crate::yaml::read_file;
 
 /// Number of leg joints.
 pub const N_JOINTS: usize = 16;
@@ -223,12 +228,39 @@ struct JointInfo {
     integral_limit_nm: f64,
 }
 
+/// A robot's URDF, parsed, with the folder its relative paths resolve against: read once and
+/// shared by every simulation built from it.
+#[derive(Clone, Debug)]
+pub struct UrdfModel {
+    robot: urdf_rs::Robot,
+    dir: PathBuf,
+    /// The file it was read from, for error messages.
+    source: String,
+}
+
+impl UrdfModel {
+    /// Read and parse the URDF that `robot_cfg` names.
+    pub fn load(robot_cfg: &RobotConfig) -> Result<Arc<UrdfModel>> {
+        let urdf_path = robot_cfg.urdf_path();
+        let text = read_file(&urdf_path)?;
+        let robot = urdf_rs::read_from_string(&text).map_err(|e| Error::Urdf {
+            path: urdf_path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let dir = urdf_path.parent().map(PathBuf::from).unwrap_or_default();
+        Ok(Arc::new(UrdfModel {
+            robot,
+            dir,
+            source: urdf_path.display().to_string(),
+        }))
+    }
+}
+
 /// The simulated robot on its terrain.
 pub struct Simulation {
     robot_cfg: RobotConfig,
     sim_cfg: SimConfig,
-    urdf: urdf_rs::Robot,
-    urdf_dir: PathBuf,
+    urdf: Arc<UrdfModel>,
     world: PhysicsWorld,
     hooks: TrackHooks,
     terrain: Terrain,
@@ -270,16 +302,21 @@ fn check_finite(name: &str, values: &[f64], expected: usize) -> Result<()> {
 }
 
 impl Simulation {
-    /// Build a simulation from a robot and a simulation config, reset with seed 0.
+    /// Build a simulation from a robot and a simulation config, reset with seed 0. Reads the
+    /// robot's URDF file; [`Simulation::with_urdf`] builds from one already read.
     pub fn new(robot_cfg: RobotConfig, sim_cfg: SimConfig) -> Result<Self> {
-        let urdf_path = robot_cfg.urdf_path();
-        let text = read_file(&urdf_path)?;
-        let urdf = urdf_rs::read_from_string(&text).map_err(|e| Error::Urdf {
-            path: urdf_path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        validate_urdf(&urdf, &robot_cfg, &urdf_path.display().to_string())?;
-        let urdf_dir = urdf_path.parent().map(PathBuf::from).unwrap_or_default();
+        let urdf = UrdfModel::load(&robot_cfg)?;
+        Simulation::with_urdf(robot_cfg, sim_cfg, urdf)
+    }
+
+    /// Build a simulation from a robot, a simulation config and the robot's URDF as read by
+    /// [`UrdfModel::load`] (no file I/O), reset with seed 0.
+    pub fn with_urdf(
+        robot_cfg: RobotConfig,
+        sim_cfg: SimConfig,
+        urdf: Arc<UrdfModel>,
+    ) -> Result<Self> {
+        validate_urdf(&urdf.robot, &robot_cfg, &urdf.source)?;
         let joint_motors = robot_cfg
             .joint_names()
             .iter()
@@ -308,7 +345,6 @@ impl Simulation {
             robot_cfg,
             sim_cfg,
             urdf,
-            urdf_dir,
             world: PhysicsWorld::new(),
             hooks: TrackHooks {
                 belts: [BeltState {
@@ -517,7 +553,7 @@ impl Simulation {
         }
 
         // The robot from its URDF, with its masses scaled for domain randomisation.
-        let mut urdf = self.urdf.clone();
+        let mut urdf = self.urdf.robot.clone();
         for l in &mut urdf.links {
             l.inertial.mass.value *= cfg.mass_scale;
             let i = &mut l.inertial.inertia;
@@ -562,7 +598,7 @@ impl Simulation {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..UrdfLoaderOptions::default()
         };
-        let mut robot = UrdfRobot::from_robot(&urdf, options, &self.urdf_dir);
+        let mut robot = UrdfRobot::from_robot(&urdf, options, &self.urdf.dir);
 
         // Pose every link for the initial posture by chaining the joints from the root.
         let link_index = |name: &str| urdf.links.iter().position(|l| l.name == name);
@@ -859,7 +895,7 @@ impl Simulation {
                 let j = &self.joints[k];
                 // The measured angle is wrapped to (−π, π]; a target beyond a half turn (θ2
                 // may go past ±π) is the same pose, so the error is wrapped too.
-                let err = crate::kinematics::wrap_angle(self.state.q_target[k] - q);
+                let err = crate::robot::kinematics::wrap_angle(self.state.q_target[k] - q);
                 let lim = j.integral_limit_nm;
                 self.joint_integral[k] =
                     (self.joint_integral[k] + j.ki * err * dt).clamp(-lim, lim);

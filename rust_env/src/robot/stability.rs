@@ -12,7 +12,7 @@
 //!   over the contacts that remain once a leg is lifted ([`margin_without`]).
 //!
 //! This module has no equation numbers of its own in the paper; the energy model
-//! (eqs. 3-8) is in [`crate::energy`]. Lengths are in metres; points are `[x, y]` in the
+//! (eqs. 3-8) is in [`crate::robot::energy`]. Lengths are in metres; points are `[x, y]` in the
 //! horizontal plane.
 
 use nalgebra::Vector3;

@@ -9,7 +9,7 @@
 //! `E_W` (or be derived from it) and that a time window should keep the robot from
 //! switching unless `E_R` stays above `T_R` for a certain time. The pieces here:
 //!
-//! - `E_R`: [`crate::energy::SlidingEnergyWindow`], the rolling energy per metre over the
+//! - `E_R`: [`crate::robot::energy::SlidingEnergyWindow`], the rolling energy per metre over the
 //!   last [`ModeSwitchParams::energy_window_s`] seconds, fed with the cumulative energy and
 //!   path distance. The window is cleared at every mode change, so after a walk `E_R`
 //!   measures rolling again, not the walk.
@@ -39,9 +39,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{non_negative, parse_yaml, positive, read_file};
-use crate::energy::SlidingEnergyWindow;
 use crate::error::{Error, Result};
+use crate::robot::energy::SlidingEnergyWindow;
+use crate::yaml::{non_negative, parse_yaml, positive, read_file};
 
 /// Source name used in errors for values built in code rather than read from a file.
 const IN_MEMORY: &str = "<in memory>";
@@ -223,7 +223,7 @@ impl WalkingEnergyTable {
 #[serde(deny_unknown_fields, default)]
 pub struct ModeSwitchParams {
     /// `T_R = threshold_factor × E_W`; finite, > 0. Default 1 (the paper: `T_R` can equal
-    /// `E_W`). Measured in session 16 with `fig7_rule` (`tools/sweep_fig7.py`): on 100
+    /// `E_W`). Measured with `fig7_rule` (`tools/sweep_fig7.py`): on 100
     /// mode-switch courses 0.8 and 1 reach as many goals, and 1.25 rolls into blocks it
     /// should walk over (3 × the tip-overs and body contacts, 22 % more energy per metre); on
     /// 40 of them 1.5 (with windows of 2 s or more) and 2 reach fewer goals
@@ -231,7 +231,7 @@ pub struct ModeSwitchParams {
     pub threshold_factor: f64,
     /// How long `E_R > T_R` must hold without a break before switching to walking (s);
     /// finite, >= 0. Default 1 s, one decision period of the mode-switch environment:
-    /// measured in session 16 as above, 3 s reached 28 goals of 100 against 21 (paired
+    /// measured as above, 3 s reached 28 goals of 100 against 21 (paired
     /// exact p = 0.14) and cost 11 % more energy per metre on the single-block courses both
     /// finished (the climb done 7.9 s later); neither is beyond chance, so the quickest
     /// response is kept.
@@ -246,8 +246,8 @@ pub struct ModeSwitchParams {
     pub min_rise_m: f64,
     /// After returning to rolling, time during which `E_R > T_R` is not counted (s);
     /// finite, >= 0. Not in the paper. Default 3 s, the roll hold of the scripted baseline
-    /// (`cricket_gym.evaluate.fig7_rule`'s `roll_hold_s`, an assumption measured in session
-    /// 15 in the mode-switch environment, whose `E_R` window is 2 s and whose decisions come
+    /// (`cricket_gym.evaluate.fig7_rule`'s `roll_hold_s`, an assumption measured in the
+    /// mode-switch environment, whose `E_R` window is 2 s and whose decisions come
     /// every 1 s): `E_R` over the first 2 s of rolling after a walk includes the change from the
     /// climb's stance into the rolling posture (598-602 J/m after a 1.5 h_t block, against
     /// 478 J/m predicted for walking on the flat top; 417 J/m by 3 s), and the rule walked

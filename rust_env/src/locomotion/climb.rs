@@ -22,8 +22,8 @@
 //!   front legs): on our assumed robot that walk stalls, because the level-track stance is
 //!   0.94 m long and, with the front tracks on the tread, the rear legs' three-leg triangles
 //!   are too narrow for any body shift the legs can reach (measured: a predicted margin of
-//!   at most 0.03-0.06 m against the 0.08 m asked; see the issue notes). `roll_phase2: false`
-//!   keeps the paper's walk.
+//!   at most 0.03-0.06 m against the 0.08 m asked). `roll_phase2: false` keeps the paper's
+//!   walk.
 //! - **Phase 3**: the step-up stance first (planted tracks slide, the body goes
 //!   `step_up.body_ahead_m` past the riser with the front tips `step_up.front_reach_m` ahead
 //!   of it, and centres on the climb's line), then each rear leg (left, then right) steps up
@@ -69,39 +69,39 @@
 //! is planned again; a rear lift onto the step whose track stays pinned while the body slides
 //! back (`REAR_LIFT_MIN_M`) is called off too, and planned again with the body lowest first.
 //!
-//! STATUS (session 13, `configs/gait/climb.yaml`): one step of every rise from 0.5 to 3.2 h_t
-//! is climbed with no body contact and a positive margin at every control step but 1.2 h_t,
-//! which dips to −0.006 m (1 h_t: 40.9 s, 2 h_t: 43.3 s, 3 h_t: 51.6 s; margins of at least
-//! 0.021, 0.026 and 0.013 m). Since session 13 a swing passes its waypoints without stopping
-//! (`swing_through`, [`crate::trajectory::JointPath`]), a roll runs at `roll_speed_m_s`, a
-//! Phase 3 rear lift whose measured margin falls short is planned again
+//! What it climbs (`cricket-gym climb`, `docs/results/README.md`): one step of every rise
+//! from 0.5 to 3.2 h_t with no body contact and a positive margin at every control step but
+//! 1.2 h_t, which dips to −0.006 m (1 h_t: 40.9 s, 2 h_t: 43.3 s, 3 h_t: 51.6 s; margins of at
+//! least 0.021, 0.026 and 0.013 m). A swing passes its waypoints without stopping
+//! (`swing_through`, [`crate::locomotion::trajectory::JointPath`]), a roll runs at
+//! `roll_speed_m_s`, a Phase 3 rear lift whose measured margin falls short is planned again
 //! (`retry_short_lifts`), and a rear lift may take less than its lift buffer
-//! (`rear_lift_relief`); session 12's slower gait took 52.8, 57.5 and 64.4 s. Rear tracks
-//! stand steeply in the step-up from about 2.2 h_t (session 10), and a rear step-up may
-//! stagger the front tracks (`STAGGERS`, session 12). 3.3 h_t and up fail (4 h_t at its
+//! (`rear_lift_relief`). Rear tracks stand steeply in the step-up from about 2.2 h_t, and a
+//! rear step-up may stagger the front tracks (`STAGGERS`). 3.3 h_t and up fail (4 h_t at its
 //! first rear lift: no body position both gives it its margin and keeps every leg in
 //! reach). Under the environments' domain randomisation (friction 0.8-1.2, masses and motor
 //! constants 0.9-1.1) 30, 28, 28 and 13 of 30 random robots reach the top of 1, 2, 2.5 and
-//! 3 h_t (docs/results/README.md). `examples/stance_scan.rs` finds static stances for both
-//! rear lifts at 4 h_t with margins of 0.12-0.2 m (staggered front tracks, the lifting rear
-//! track near the riser, legs near full reach): the planner does not reach them. A staircase
-//! is climbed one step at a time (`Climber::next_step`): three 1 h_t steps of 0.6 m treads
-//! (front and rear lifts fall back to the minimum margin: `LIFT_RELIEF`) and of 0.8 m
-//! treads, but other treads and rises fail on some step (58 of 84 staircases reach the top;
-//! docs/results/README.md).
+//! 3 h_t. `examples/stance_scan.rs` finds static stances for both rear lifts at 4 h_t with
+//! margins of 0.12-0.2 m (staggered front tracks, the lifting rear track near the riser, legs
+//! near full reach): the planner does not reach them. A staircase is climbed one step at a
+//! time (`Climber::next_step`): three 1 h_t steps of 0.6 m treads (front and rear lifts fall
+//! back to the minimum margin: `LIFT_RELIEF`) and of 0.8 m treads, but other treads and
+//! rises fail on some step (58 of 84 staircases reach the top).
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
 use std::borrow::Cow;
 use std::path::Path;
+use std::sync::Arc;
 
-use crate::config::{RobotConfig, SimConfig};
 use crate::error::{Error, Result};
-use crate::gait::GaitParams;
-use crate::sim::{EnergyState, Simulation, N_JOINTS};
-use crate::stability::stability_margin;
-use crate::stance::{MoveRunner, StepHook, TracePoint};
-use crate::terrain::{StairsSpec, TerrainKind};
+use crate::locomotion::params::GaitParams;
+use crate::locomotion::stance::{MoveRunner, StepHook, TracePoint};
+use crate::physics::config::SimConfig;
+use crate::physics::sim::{EnergyState, Simulation, UrdfModel, N_JOINTS};
+use crate::physics::terrain::{StairsSpec, TerrainKind};
+use crate::robot::config::RobotConfig;
+use crate::robot::stability::stability_margin;
 
 /// Half the body's length, width and height (m); `configs/robot/cricket.urdf`'s body box.
 const BODY_HALF: [f64; 3] = [0.185, 0.1425, 0.075];
@@ -456,7 +456,7 @@ impl<'a> Climber<'a> {
     }
 
     /// Whether the chain segments `segs` of a leg (segment i runs from frame i to frame i + 1
-    /// of [`crate::kinematics::LegKinematics::frames`]), sampled at `n` + 1 points each, on a body at
+    /// of [`crate::robot::kinematics::LegKinematics::frames`]), sampled at `n` + 1 points each, on a body at
     /// `pos`/`rot`, stay at least `clearance` above the terrain. Segment 3 is the track (its
     /// underside may press `press_m` in); segments 1-2 are the upper links, which must stay
     /// `LINK_CLEARANCE_M` up: a leg whose link rests on a step's edge carries the robot on
@@ -1238,7 +1238,7 @@ impl<'a> Climber<'a> {
                 }
                 self.go(self.feet, b, true)?;
             }
-            let now = crate::stance::margin_without_leg(self.r.sim.state(), leg);
+            let now = crate::locomotion::stance::margin_without_leg(self.r.sim.state(), leg);
             let reach = self.swing_reaches(leg, plan.0, plan.1, &self.body);
             if now >= need + 0.5 * self.lift_margin(leg) && reach {
                 break;
@@ -1248,7 +1248,7 @@ impl<'a> Climber<'a> {
                 None => break,
             }
         }
-        let now = crate::stance::margin_without_leg(self.r.sim.state(), leg);
+        let now = crate::locomotion::stance::margin_without_leg(self.r.sim.state(), leg);
         if now < need {
             let why = format!(
                 "refusing to lift leg {name}: the other legs' stability margin is {now:.4} m, \
@@ -1466,7 +1466,7 @@ impl<'a> Climber<'a> {
         };
         // A roll steers square to the riser (heading 0): the tracks straddling the edge grip
         // unevenly and would turn the robot.
-        let speeds_at = |t: f64, s: &crate::sim::State| {
+        let speeds_at = |t: f64, s: &crate::physics::sim::State| {
             let v = progress(t).1;
             let mut out = dxs.map(|d| d * v);
             if roll {
@@ -1814,7 +1814,7 @@ impl<'a> Climber<'a> {
     /// if one no longer does: a rear track standing steeply creeps back under a lift that is
     /// called off, and the body planned for that lift is then too far ahead of it; a front
     /// track put down at the edge of its reach ends a few millimetres beyond it once the
-    /// tracks are re-anchored where they landed (staircases, session 11).
+    /// tracks are re-anchored where they landed (staircases).
     fn regain_reach(&mut self) -> Result<()> {
         if self.all_reach(&self.feet, &self.body) {
             return Ok(());
@@ -2098,14 +2098,56 @@ pub fn stairs_climb_setup_with(
     stairs: StairsSpec,
     tweak: impl FnOnce(&mut RobotConfig, &mut SimConfig),
 ) -> Result<(Simulation, GaitParams)> {
-    let mut robot = RobotConfig::from_file(config_dir.join("robot").join("cricket.yaml"))?;
-    let gait = GaitParams::from_file(config_dir.join("gait").join("climb.yaml"))?;
-    robot.initial_posture_fl = gait.climb_posture_fl;
-    let mut cfg = SimConfig::from_file(config_dir.join("sim.yaml"))?;
-    cfg.start_xy_m = [stairs.run_in_m - START_BEFORE_RISER_M, 0.0];
-    cfg.terrain = TerrainKind::Stairs(stairs);
-    tweak(&mut robot, &mut cfg);
-    Ok((Simulation::new(robot, cfg)?, gait))
+    ClimbConfigs::load(config_dir)?.stairs_setup(stairs, tweak)
+}
+
+/// The configs a scripted climb runs with, read and validated once from a config directory:
+/// `robot/cricket.yaml`, the URDF it names, `gait/climb.yaml` and `sim.yaml`. Building a
+/// simulation from them does no file I/O, so an environment reads its files when it is made
+/// and never again.
+#[derive(Clone, Debug)]
+pub struct ClimbConfigs {
+    /// The robot (`robot/cricket.yaml`).
+    pub robot: RobotConfig,
+    /// Its URDF, parsed.
+    pub urdf: Arc<UrdfModel>,
+    /// The gait (`gait/climb.yaml`).
+    pub gait: GaitParams,
+    /// The simulation (`sim.yaml`).
+    pub sim: SimConfig,
+}
+
+impl ClimbConfigs {
+    /// Read and validate the files under `config_dir`.
+    pub fn load(config_dir: &Path) -> Result<Self> {
+        let robot = RobotConfig::from_file(config_dir.join("robot").join("cricket.yaml"))?;
+        let urdf = UrdfModel::load(&robot)?;
+        let gait = GaitParams::from_file(config_dir.join("gait").join("climb.yaml"))?;
+        let sim = SimConfig::from_file(config_dir.join("sim.yaml"))?;
+        Ok(ClimbConfigs {
+            robot,
+            urdf,
+            gait,
+            sim,
+        })
+    }
+
+    /// The simulation and gait of a scripted climb of `stairs` (see [`stairs_climb_setup`]),
+    /// with `tweak` changing the robot and sim configs before the simulation is built.
+    pub fn stairs_setup(
+        &self,
+        stairs: StairsSpec,
+        tweak: impl FnOnce(&mut RobotConfig, &mut SimConfig),
+    ) -> Result<(Simulation, GaitParams)> {
+        let mut robot = self.robot.clone();
+        let gait = self.gait.clone();
+        robot.initial_posture_fl = gait.climb_posture_fl;
+        let mut cfg = self.sim.clone();
+        cfg.start_xy_m = [stairs.run_in_m - START_BEFORE_RISER_M, 0.0];
+        cfg.terrain = TerrainKind::Stairs(stairs);
+        tweak(&mut robot, &mut cfg);
+        Ok((Simulation::with_urdf(robot, cfg, self.urdf.clone())?, gait))
+    }
 }
 
 /// Scale the robot as the environments' domain randomisation does: masses by `mass`, terrain
@@ -2185,7 +2227,7 @@ pub fn build_walking_table(
     config_dir: &Path,
     rises_ht: &[f64],
     max_cycles: usize,
-) -> Result<crate::mode_switch::WalkingEnergyTable> {
+) -> Result<crate::locomotion::mode_switch::WalkingEnergyTable> {
     let mut points = Vec::with_capacity(rises_ht.len());
     let mut failed = Vec::new();
     let mut h_t = 0.0;
@@ -2209,7 +2251,8 @@ pub fn build_walking_table(
         }
         points.push((rise_ht, e.total_j / e.distance_m));
     }
-    let mut table = crate::mode_switch::WalkingEnergyTable::from_rises_ht(h_t, &points)?;
+    let mut table =
+        crate::locomotion::mode_switch::WalkingEnergyTable::from_rises_ht(h_t, &points)?;
     table.source = Some(format!(
         "cargo run --release --example walking_table (scripted climb, configs/gait/climb.yaml, \
          {max_cycles} cycles at most); climbs that failed before the top, so E_W is the energy \

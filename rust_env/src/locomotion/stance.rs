@@ -4,18 +4,18 @@
 //! into joint targets. A [`Stance`] holds each leg's track-tip position and track pitch in the
 //! body frame; moving the body by a displacement while the tracks stay planted is the same as
 //! moving every planted tip by minus that displacement in the body frame. Inverse kinematics
-//! ([`crate::kinematics::LegKinematics::ik`]) gives the joint angles, and quintic trajectories
-//! under a joint acceleration limit ([`crate::trajectory`]) carry the robot from one stance to
+//! ([`crate::robot::kinematics::LegKinematics::ik`]) gives the joint angles, and quintic trajectories
+//! under a joint acceleration limit ([`crate::locomotion::trajectory`]) carry the robot from one stance to
 //! the next, as the paper did (joint accelerations held constant).
 
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
-use crate::gait::GaitParams;
-use crate::kinematics::LegKinematics;
-use crate::sim::{Simulation, State, Termination, N_JOINTS, N_TRACKS};
-use crate::stability::margin_without;
-use crate::trajectory::{JointLimits, JointPath, JointPoint, JointTrajectory};
+use crate::locomotion::params::GaitParams;
+use crate::locomotion::trajectory::{JointLimits, JointPath, JointPoint, JointTrajectory};
+use crate::physics::sim::{Simulation, State, Termination, N_JOINTS, N_TRACKS};
+use crate::robot::kinematics::LegKinematics;
+use crate::robot::stability::margin_without;
 
 /// Track-tip positions (body frame, m) and track pitches θ2+θ3+θ4 (rad) of the four legs.
 #[derive(Clone, Copy, Debug, PartialEq)]

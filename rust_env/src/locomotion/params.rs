@@ -1,21 +1,13 @@
-//! The scripted gait's movement loops (Section III, Figs. 3-4), on top of [`crate::stance`].
-//!
-//! A front-leg movement loop moves the front right leg, then the front left, forward by one
-//! stride; a rear-leg loop the rear left, then the rear right. Before the front legs move the
-//! body shifts backward, before the rear legs it shifts forward, so that the centre of mass
-//! keeps a stability margin over the three legs that stay down; a lift whose margin would be
-//! below the configured minimum is refused with an error, not executed. Parameters live in
-//! `configs/gait/climb.yaml`. The climbing phases (onto a step and up it) are the next piece
-//! of work; these loops are their Phase 2 on flat ground.
+//! The scripted gait's parameters (`configs/gait/climb.yaml`): stride, clearance, body
+//! shift, joint acceleration limit, stability margins, the climbing planner's body height,
+//! clearances and edge margins, and the rear legs' step-up stance ([`StepUpParams`]).
 
 use std::path::Path;
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{in_range, parse_yaml, read_file};
 use crate::error::{Error, Result};
-use crate::stance::{margin_without_leg, MoveRunner};
+use crate::yaml::{in_range, parse_yaml, read_file};
 
 /// Gait parameters (`configs/gait/climb.yaml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -56,7 +48,7 @@ pub struct GaitParams {
     pub press_m: f64,
     /// Margin beyond the minimum aimed for when the body shifts before a lift (m).
     pub lift_margin_m: f64,
-    /// Gain of the planted belts' position hold (1/s); see [`crate::stance::MoveRunner`].
+    /// Gain of the planted belts' position hold (1/s); see [`crate::locomotion::stance::MoveRunner`].
     pub belt_hold_gain: f64,
     /// Longest stance allowed, front tip to rear tip along x (m).
     pub max_span_m: f64,
@@ -115,7 +107,7 @@ pub struct GaitParams {
     pub riser_gap_m: f64,
     /// A climbing swing passes its waypoints without stopping at each: its lift (the lift's
     /// parts and the rise; a rear leg stepping up still stops after its first part) is one
-    /// [`crate::trajectory::JointPath`] and its forward move another; false stops at every
+    /// [`crate::locomotion::trajectory::JointPath`] and its forward move another; false stops at every
     /// waypoint.
     #[serde(default)]
     pub swing_through: bool,
@@ -293,59 +285,5 @@ impl GaitParams {
             ));
         }
         Ok(p)
-    }
-}
-
-/// Runs movement loops with a [`MoveRunner`].
-pub struct Gait {
-    /// The parameters.
-    pub params: GaitParams,
-}
-
-impl Gait {
-    /// Swing one leg forward by a stride: lift, move forward, put down.
-    fn swing(&self, r: &mut MoveRunner, leg: usize) -> Result<()> {
-        let margin = margin_without_leg(r.sim.state(), leg);
-        if margin < self.params.min_stability_margin_m {
-            return Err(Error::invalid(
-                "gait",
-                format!(
-                    "refusing to lift leg {leg}: the other legs' stability margin would be \
-                     {margin:.4} m, below the minimum {:.4} m",
-                    self.params.min_stability_margin_m
-                ),
-            ));
-        }
-        let p = &self.params;
-        let up = Vector3::new(0.0, 0.0, p.clearance_m);
-        let s = r.stance().leg_moved(leg, up);
-        r.move_to(&s, p.settle_s)?;
-        let s = r
-            .stance()
-            .leg_moved(leg, Vector3::new(p.stride_m, 0.0, 0.0));
-        r.move_to(&s, p.settle_s)?;
-        let s = r.stance().leg_moved(leg, -up);
-        r.move_to(&s, p.settle_s)?;
-        Ok(())
-    }
-
-    fn shift_body(&self, r: &mut MoveRunner, dx: f64) -> Result<()> {
-        let s = r.stance().body_moved(Vector3::new(dx, 0.0, 0.0));
-        r.move_to(&s, self.params.settle_s)?;
-        Ok(())
-    }
-
-    /// One walking cycle on level ground: body backward, front loop (right, left); body
-    /// forward, rear loop (left, right); body back to the middle. The robot advances by one
-    /// stride.
-    pub fn walk_cycle(&self, r: &mut MoveRunner) -> Result<()> {
-        let (shift, stride) = (self.params.body_shift_m, self.params.stride_m);
-        self.shift_body(r, -shift)?;
-        self.swing(r, 1)?;
-        self.swing(r, 0)?;
-        self.shift_body(r, 2.0 * shift + stride)?;
-        self.swing(r, 2)?;
-        self.swing(r, 3)?;
-        self.shift_body(r, -shift)
     }
 }
