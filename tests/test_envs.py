@@ -495,3 +495,65 @@ def test_the_walk_is_not_cleared_while_a_staircase_rises_ahead() -> None:
         if info["obstacle_cleared"]:
             assert info["rise_ahead_m"] < 0.02, info
     assert infos[-1]["switches"] <= 2.0, infos[-1]
+
+
+def _episode_obs(env: gym.Env, seed: int, steps: int) -> list[np.ndarray]:
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for k in range(steps):
+        action = np.full(env.action_space.shape, 0.2 * ((k % 3) - 1), dtype=np.float32)
+        obs, _, terminated, truncated, _ = env.step(action)
+        out.append(obs)
+        if terminated or truncated:
+            break
+    return out
+
+
+def test_editing_configs_after_make_changes_nothing(tmp_path) -> None:
+    """The environment reads its config files once, at make: a config edited (here: broken)
+    during a run does not reach its later episodes, and a new environment sees the edit."""
+    import shutil
+
+    configs = tmp_path / "configs"
+    shutil.copytree(cricket_gym.CONFIG_DIR, configs)
+    env = gym.make("cricket_gym/CricketStairs-v0", rise=1.0, config_dir=configs)
+    before = _episode_obs(env, seed=3, steps=30)
+    for name in ["robot/cricket.yaml", "robot/cricket.urdf", "gait/climb.yaml", "sim.yaml"]:
+        (configs / name).write_text("mass_everywhere: [")
+    (configs / "env" / "common.yaml").write_text("rise_ht: 3.0\n")
+    after = _episode_obs(env, seed=3, steps=30)
+    env.close()
+    assert len(before) == len(after)
+    for a, b in zip(before, after, strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ConfigError):
+        gym.make("cricket_gym/CricketStairs-v0", config_dir=configs)
+
+
+def test_domain_randomization_switches_the_configured_ranges() -> None:
+    """``domain_randomization=True`` draws the robot from ``configs/env/common.yaml``'s
+    ``randomize`` ranges; False (the config's default) keeps the nominal robot."""
+    import yaml
+
+    common = yaml.safe_load((cricket_gym.CONFIG_DIR / "env" / "common.yaml").read_text())
+    assert common["domain_randomization"] is False
+    assert common["randomize"]["mass_scale"][0] < 1.0 < common["randomize"]["mass_scale"][1]
+
+    def first_obs(**kwargs: object) -> list[np.ndarray]:
+        env = gym.make("cricket_gym/CricketStairs-v0", rise=1.0, **kwargs)
+        try:
+            return [env.reset(seed=s)[0] for s in range(3)] + [
+                env.step(env.action_space.sample() * 0)[0]
+            ]
+        finally:
+            env.close()
+
+    nominal = first_obs()
+    off = first_obs(domain_randomization=False)
+    on = first_obs(domain_randomization=True)
+    for a, b in zip(nominal, off, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert any(not np.array_equal(a, b) for a, b in zip(nominal, on, strict=True))
+    config_on = gym.make("cricket_gym/CricketStairs-v0", config={"domain_randomization": True})
+    assert "domain_randomization: true" in config_on.unwrapped.config_yaml
+    config_on.close()
