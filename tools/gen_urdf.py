@@ -17,6 +17,7 @@ Usage: python3 tools/gen_urdf.py [output_path]
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from pathlib import Path
@@ -43,8 +44,10 @@ SHOULDERS = {
     "rr": ((-0.135, -0.100, 0.030), (0.0, math.pi, 0.0)),
 }
 
-LOWER = (-1.5708, -3.1416, -2.8, -2.8)
-UPPER = (1.5708, 3.1416, 2.8, 2.8)
+# Joint limits, as CRICKET_LOWER / CRICKET_UPPER in rust_env/src/robot/kinematics.rs (which
+# says why: theta2 may turn beyond a half turn either way).
+LOWER = (-1.5708, -4.4, -2.8, -2.8)
+UPPER = (1.5708, 4.4, 2.8, 2.8)
 EFFORT = 40.0  # N m, X8-16-class actuator (assumption)
 VELOCITY = 3.3  # rad/s, X8-16-class actuator (assumption)
 
@@ -216,7 +219,15 @@ def total_mass() -> float:
 
 def main(argv: list[str]) -> int:
     root = Path(__file__).resolve().parent.parent
-    out = Path(argv[1]) if len(argv) > 1 else root / "configs" / "robot" / "cricket.urdf"
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "output",
+        nargs="?",
+        type=Path,
+        default=root / "configs" / "robot" / "cricket.urdf",
+        help="where to write the URDF (default: configs/robot/cricket.urdf)",
+    )
+    out = parser.parse_args(argv[1:]).output
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(urdf(), encoding="utf-8")
     print(f"wrote {out} (total mass {total_mass():.3f} kg)")
