@@ -3,22 +3,23 @@
 #   make test   - every test (Rust and Python); installs what it needs first
 #   make bench  - speed and memory figures (docs/performance.md)
 #   make lint   - cargo fmt, clippy -D warnings, ruff
+#   make soak   - a long random-action soak of every environment (cricket-gym soak)
 
 PYTHON ?= python3.11
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 CARGO  ?= cargo
 
-.PHONY: demo test test-rust test-python bench lint setup clean
+.PHONY: demo test test-rust test-python bench soak lint setup clean
 
 # A virtual environment with the build, runtime and test dependencies (maturin, numpy,
 # matplotlib, gymnasium, stable-baselines3 with torch, moviepy for videos, pyyaml, tensorboard,
-# tqdm and rich for training, rl_zoo3 (its command is tested), pytest, ruff).
+# tqdm and rich for training, rl_zoo3 (its command is tested), pytest, hypothesis, ruff).
 $(VENV)/.deps: pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet "maturin>=1.7,<2" "numpy>=1.24" "matplotlib>=3.7" "pytest>=7" "ruff>=0.6" \
+	$(PY) -m pip install --quiet "maturin>=1.7,<2" "numpy>=1.24" "matplotlib>=3.7" "pytest>=7" "hypothesis>=6.100" "ruff>=0.6" \
 		"gymnasium>=1.1" "stable-baselines3>=2.4" "moviepy>=1.0" \
 		"pyyaml>=6" "tensorboard>=2.10" "tqdm>=4.60" "rich>=12" "rl_zoo3>=2.4"
 	touch $@
@@ -49,6 +50,10 @@ bench: $(VENV)/.deps
 	$(PY) tools/bench_envs.py
 	$(PY) tools/bench_train.py
 	$(CARGO) bench -p cricket_env --bench sim
+
+# One million random-action steps over the three environments and the vector environment.
+soak: setup
+	$(VENV)/bin/cricket-gym soak
 
 lint: $(VENV)/.deps
 	$(CARGO) fmt --all -- --check
