@@ -13,6 +13,7 @@ __all__ = [
     "N_TRACKS",
     "ConfigError",
     "CricketGymError",
+    "GaitError",
     "InvalidInputError",
     "PhysicsError",
     "Simulation",
@@ -48,6 +49,10 @@ class UrdfError(CricketGymError, ValueError):
 
 class PhysicsError(CricketGymError):
     """The physics simulation failed."""
+
+class GaitError(CricketGymError):
+    """The scripted gait cannot go on (a refused lift, no foothold or body position, a stall);
+    scripted runs report it as a failure, not as this exception."""
 
 class _Termination(TypedDict):
     kind: str

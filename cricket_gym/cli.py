@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,17 @@ def _positive_int(text: str) -> int:
     if n < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
     return n
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 episode``, ``2 episodes``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _run_folder(kind: str) -> Path:
+    """A new folder ``runs/<kind>-<time>/`` for an exploratory run's outputs (exploratory runs
+    never write into the repository's tracked files unless ``--out`` says so)."""
+    return Path("runs") / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
 def _add_climb(sub: Any) -> None:
@@ -88,9 +100,10 @@ def _add_climb(sub: Any) -> None:
     p.add_argument(
         "--out",
         type=Path,
-        default=Path("docs/results"),
+        default=None,
         metavar="DIR",
-        help="output folder (default docs/results)",
+        help="output folder (default runs/climb-<time>/; --out docs/results regenerates the "
+        "committed results)",
     )
     p.add_argument(
         "--json",
@@ -128,8 +141,9 @@ def _climb(args: argparse.Namespace) -> int:
     from . import results
 
     rises = args.rise if args.rise else [1.0, 2.0, 3.0, 4.0]
+    out = args.out if args.out is not None else _run_folder("climb")
     res = results.run_all(rises, args.tread, args.steps, args.sweep, args.jobs)
-    files = results.write_all(args.out, res)
+    files = results.write_all(out, res)
     for f in files:
         print(f"wrote {f}", file=sys.stderr)
     if args.json:
@@ -215,7 +229,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         print(json.dumps(clean, allow_nan=False))
     else:
         print(
-            f"{summary['model']} on {summary['env_id']}: {summary['episodes']} episodes, "
+            f"{summary['model']} on {summary['env_id']}: "
+            f"{_count(summary['episodes'], 'episode')}, "
             f"success {summary['success_rate']:.0%}, time {summary['time_s_mean']:.1f} s, "
             f"energy {summary['energy_j_mean']:.0f} J, "
             f"{summary['energy_per_m_mean']:.0f} ± {summary['energy_per_m_std']:.0f} J/m, "
@@ -227,13 +242,20 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _add_bench(sub: Any) -> None:
     p = sub.add_parser(
         "bench",
-        help="learned against scripted: tables and plots under docs/results/",
+        help="learned against scripted: tables and plots (runs/bench-<time>/ by default)",
         description="Scripted gait, residual PPO and gait-tuning PPO at rises 1-4 h_t and on "
         "held-out random rises; the mode switch's learned policy against the Fig. 7 rule, "
         "always-roll and always-walk on random courses. Tables (Markdown, CSV) and plots are "
         "computed from the logged episodes (episodes.csv).",
     )
-    p.add_argument("--out", type=Path, default=Path("docs/results"))
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (default runs/bench-<time>/; --out docs/results regenerates the "
+        "committed results)",
+    )
     p.add_argument("--seeds", type=_positive_int, default=10, help="episodes per cell")
     p.add_argument("--courses", type=_positive_int, default=20, help="mode-switch courses")
     p.add_argument("--models", type=Path, default=Path("training/pretrained"))
@@ -243,7 +265,8 @@ def _add_bench(sub: Any) -> None:
 def _bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
-    for f in run_bench(args.out, seeds=args.seeds, courses=args.courses, models=args.models):
+    out = args.out if args.out is not None else _run_folder("bench")
+    for f in run_bench(out, seeds=args.seeds, courses=args.courses, models=args.models):
         print(f"wrote {f}", file=sys.stderr)
     return 0
 

@@ -160,7 +160,9 @@ def run_all(
         return r
 
     workers = max(1, jobs if jobs is not None else (os.cpu_count() or 1))
-    log(f"cricket-gym: {len(unique)} scripted runs on {workers} thread(s)")
+    runs = "run" if len(unique) == 1 else "runs"
+    threads = "thread" if workers == 1 else "threads"
+    log(f"cricket-gym: {len(unique)} scripted {runs} on {workers} {threads}")
     with ThreadPoolExecutor(max_workers=workers) as pool:
         for job, r in zip(unique, pool.map(run, unique), strict=True):
             done[job] = r

@@ -15,17 +15,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
+from gymnasium.utils import EzPickle
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from .envs._base import CricketEnv, make_core, render_frame, spaces_of
 from .vector import batch_actions
 
 
-class CricketVecEnv(VecEnv):
+class CricketVecEnv(VecEnv, EzPickle):
     """``n_envs`` environments of a registered cricket_gym id, stepped together in Rust.
 
     Keyword arguments are the environment's (``rise``, ``residual``, ``config``, ...);
-    ``max_episode_steps`` defaults to the registration's.
+    ``max_episode_steps`` defaults to the registration's. Pickling stores the constructor
+    arguments (Gymnasium's ``EzPickle``): an unpickled copy holds fresh simulations and must
+    be reset.
     """
 
     def __init__(
@@ -36,6 +39,7 @@ class CricketVecEnv(VecEnv):
         render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
+        EzPickle.__init__(self, env_id, n_envs, max_episode_steps, render_mode, **kwargs)
         spec = gym.spec(env_id)
         entry = spec.entry_point
         env_cls: type[CricketEnv] = (

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from gymnasium.utils import EzPickle
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -45,8 +46,13 @@ def batch_actions(core: Any, actions: Any) -> npt.NDArray[np.float64]:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-class CricketVectorEnv(VectorEnv[Any, Any, Any]):
-    """``num_envs`` environments of ``env_cls`` as one Gymnasium vector environment."""
+class CricketVectorEnv(VectorEnv[Any, Any, Any], EzPickle):
+    """``num_envs`` environments of ``env_cls`` as one Gymnasium vector environment.
+
+    Pickling stores the constructor arguments, as Gymnasium's ``EzPickle`` does for the single
+    environments: an unpickled copy holds fresh simulations and must be reset (the episodes
+    in progress are not carried).
+    """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 (Gymnasium's convention)
         "autoreset_mode": AutoresetMode.SAME_STEP,
@@ -61,6 +67,7 @@ class CricketVectorEnv(VectorEnv[Any, Any, Any]):
         render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
+        EzPickle.__init__(self, env_cls, num_envs, max_episode_steps, render_mode, **kwargs)
         self._core = make_core(env_cls, num_envs, max_episode_steps, True, **kwargs)
         self._name = env_cls.__name__
         self.num_envs = num_envs

@@ -557,3 +557,133 @@ def test_domain_randomization_switches_the_configured_ranges() -> None:
     config_on = gym.make("cricket_gym/CricketStairs-v0", config={"domain_randomization": True})
     assert "domain_randomization: true" in config_on.unwrapped.config_yaml
     config_on.close()
+
+
+@pytest.mark.parametrize(
+    "env_id", ["cricket_gym/CricketStairs-v0", "cricket_gym/CricketGaitTune-v0"]
+)
+@pytest.mark.parametrize("rise", [0.0, 0.15, (0.1, 0.3)])
+def test_a_rise_below_0_2_ht_is_refused_with_its_reason(env_id: str, rise: object) -> None:
+    """A step lower than 0.2 h_t counts as flat ground: there is nothing to climb, and the
+    episode would end as an instant success. It is refused at make, naming the field, the
+    allowed range and why."""
+    with pytest.raises(ConfigError, match=r"rise_ht.*at least 0\.2 h_t.*flat.*\[0\.2, 4\.5\]"):
+        gym.make(env_id, rise=rise)
+
+
+def test_the_lowest_step_is_not_an_instant_success() -> None:
+    """At the lowest accepted rise a track on the floor does not count as on top of the step."""
+    env = gym.make("cricket_gym/CricketStairs-v0", rise=0.2)
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    env.close()
+    assert not (terminated and info["termination"] == "success"), info
+    assert reward < 5.0
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_friction_too_low_to_stand_on_is_refused(env_id: str) -> None:
+    """Below 0.45 the planted tracks slip out from under the gait's stance and every episode
+    fails at its first step: refused at make, naming the field and the allowed range; with
+    domain randomisation the lowest scaled friction counts."""
+    with pytest.raises(ConfigError, match=r"`friction`.*at least 0\.45.*slip"):
+        gym.make(env_id, friction=0.4)
+    with pytest.raises(ConfigError, match=r"randomize\.friction_scale.*0\.400"):
+        gym.make(env_id, friction=0.5, domain_randomization={"friction_scale": [0.8, 1.2]})
+
+
+def test_the_lowest_accepted_friction_climbs_past_the_first_step() -> None:
+    env = gym.make("cricket_gym/CricketStairs-v0", rise=1.0, friction=0.45)
+    env.reset(seed=0)
+    for _ in range(10):
+        _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        assert not terminated, info
+    env.close()
+
+
+def test_nonpositive_num_envs_is_a_config_error() -> None:
+    for n in (0, -1):
+        with pytest.raises(ConfigError, match=r"num_envs: must be an integer >= 1"):
+            gym.make_vec("cricket_gym/CricketStairs-v0", num_envs=n)
+        with pytest.raises(ConfigError, match=r"num_envs: must be an integer >= 1"):
+            CricketVecEnv("cricket_gym/CricketStairs-v0", n_envs=n)
+
+
+def test_gait_failures_are_reported_as_gait_failures_not_invalid_input() -> None:
+    """When the scripted gait gives up, the episode says so as a gait failure (termination
+    ``gait_failure``, the planner's reason in ``info["gait_failure"]``), in both tasks."""
+    for env_id, action in [
+        ("cricket_gym/CricketStairs-v0", np.zeros(20, np.float32)),
+        ("cricket_gym/CricketGaitTune-v0", np.zeros(4, np.float32)),
+    ]:
+        env = gym.make(env_id, rise=4.0)
+        env.reset(seed=0)
+        for _ in range(5000):
+            _, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        env.close()
+        assert info["termination"] == "gait_failure", (env_id, info["termination"])
+        assert info["gait_failure"].startswith("gait failure in `climb`"), info["gait_failure"]
+        assert "invalid input" not in info["gait_failure"]
+
+
+def test_actions_of_any_numeric_dtype_are_cast_and_out_of_range_values_clipped() -> None:
+    """As documented: int and float arrays and lists of the right shape are accepted and cast
+    to float; values outside [-1, 1] act as -1 and 1."""
+
+    def run(actions: list[object]) -> list[np.ndarray]:
+        env = gym.make("cricket_gym/CricketStairs-v0", rise=1.0)
+        obs = [env.reset(seed=1)[0]]
+        for a in actions:
+            obs.append(env.step(a)[0])
+        env.close()
+        return obs
+
+    base = np.array([0.5, -1.0] * 10, dtype=np.float32)
+    reference = run([base, np.ones(20, np.float32), np.zeros(20, np.float32)])
+    cast = run([base.astype(np.float64).tolist(), np.full(20, 7.0), np.zeros(20, dtype=np.int64)])
+    for a, b in zip(reference, cast, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_garbage_config_file_error_names_the_file(tmp_path) -> None:
+    bad = tmp_path / "my_overrides.yaml"
+    bad.write_text("reward: [unclosed\n  - : :\n")
+    with pytest.raises(ConfigError, match="my_overrides.yaml"):
+        gym.make("cricket_gym/CricketStairs-v0", config=bad)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_the_rendered_clock_is_the_info_clock(env_id: str) -> None:
+    """The frame's title shows the episode time of ``info["time_s"]`` (the settle before the
+    episode is not counted in either)."""
+    env = gym.make(env_id, rise=1.0)
+    env.reset(seed=0)
+    action = 0 if env_id.endswith("ModeSwitch-v0") else np.zeros(env.action_space.shape, np.float32)
+    for _ in range(2):
+        _, _, _, _, info = env.step(action)
+    data = env.unwrapped._core.render_data(0)
+    env.close()
+    assert data["time_s"] == pytest.approx(info["time_s"], abs=1e-9)
+
+
+@pytest.mark.parametrize("make", ["gymnasium", "sb3"])
+def test_vector_envs_pickle_by_their_constructor_arguments(make: str) -> None:
+    """A pickled vector environment unpickles as fresh environments built from the same
+    arguments (as the single environments' EzPickle does): the same episodes after a reset."""
+    if make == "gymnasium":
+        venv = gym.make_vec("cricket_gym/CricketStairs-v0", num_envs=2, rise=1.5)
+        copy = pickle.loads(pickle.dumps(venv))
+        a, _ = venv.reset(seed=4)
+        b, _ = copy.reset(seed=4)
+    else:
+        venv = CricketVecEnv("cricket_gym/CricketStairs-v0", n_envs=2, rise=1.5)
+        copy = pickle.loads(pickle.dumps(venv))
+        venv.seed(4)
+        copy.seed(4)
+        a, b = venv.reset(), copy.reset()
+    assert copy.num_envs == 2
+    np.testing.assert_array_equal(a, b)
+    venv.close()
+    copy.close()

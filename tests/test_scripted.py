@@ -287,3 +287,25 @@ def test_cli_climb_json_and_files(tmp_path: Path) -> None:
         [str(script), "climb", "--help"], check=False, capture_output=True, text=True
     )
     assert h.returncode == 0 and "--rise" in h.stdout
+
+
+def test_cli_climb_without_out_writes_a_run_folder_not_the_repository(tmp_path: Path) -> None:
+    """An exploratory ``cricket-gym climb`` writes to ``runs/climb-<time>/`` under the working
+    directory; only ``--out`` sends the tables elsewhere (``--out docs/results`` regenerates
+    the committed ones)."""
+    cmd = [sys.executable, "-m", "cricket_gym.cli", "climb", "--rise", "1", "--sweep", "1"]
+    p = subprocess.run(cmd, cwd=tmp_path, check=False, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    written = sorted(tmp_path.glob("runs/climb-*/climb_table.md"))
+    assert len(written) == 1, (p.stderr, list(tmp_path.rglob("*")))
+    assert not (tmp_path / "docs").exists()
+    from cricket_gym.cli import build_parser
+
+    assert build_parser().parse_args(["bench"]).out is None  # bench: runs/bench-<time>/ too
+
+
+def test_cli_counts_read_in_the_singular() -> None:
+    from cricket_gym.cli import _count
+
+    assert _count(1, "episode") == "1 episode"
+    assert _count(3, "episode") == "3 episodes"

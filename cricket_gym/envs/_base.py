@@ -8,6 +8,7 @@ keyword arguments into config overrides, checks actions, and draws frames.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -39,33 +40,39 @@ def _config_dir(config_dir: str | os.PathLike[str] | None) -> Path:
 
 
 def _rise(rise: float | tuple[float, float] | list[float]) -> float | list[float]:
+    """The ``rise`` keyword as the config's ``rise_ht``; its range (0.2-4.5 h_t for the stairs
+    tasks) is checked by the core, which names the field and the reason."""
     if isinstance(rise, (int, float)) and not isinstance(rise, bool):
         value = float(rise)
-        if not (0.0 <= value <= 4.5):
-            raise ConfigError(f"rise: must be in [0, 4.5] track heights, got {rise}")
+        if not math.isfinite(value):
+            raise ConfigError(f"rise: must be a finite number of track heights, got {rise}")
         return value
     if isinstance(rise, (tuple, list)) and len(rise) == 2:
-        lo, hi = (float(v) for v in rise)
-        if not (0.0 <= lo <= hi <= 4.5):
-            raise ConfigError(
-                f"rise: a (low, high) range needs 0 <= low <= high <= 4.5, got {tuple(rise)}"
-            )
+        try:
+            lo, hi = (float(v) for v in rise)
+        except (TypeError, ValueError):
+            raise ConfigError(f"rise: expected two numbers (low, high), got {rise!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise ConfigError(f"rise: a (low, high) range needs finite low <= high, got {rise!r}")
         return [lo, hi]
     raise ConfigError(f"rise: expected a number or a (low, high) pair in h_t, got {rise!r}")
 
 
-def _overrides(config: str | os.PathLike[str] | Mapping[str, Any] | None) -> str | None:
+def _overrides(
+    config: str | os.PathLike[str] | Mapping[str, Any] | None,
+) -> tuple[str, str] | None:
+    """The ``config`` argument as (name for error messages, YAML/JSON text)."""
     if config is None:
         return None
     if isinstance(config, Mapping):
         try:
-            return json.dumps(dict(config))
+            return "the config mapping", json.dumps(dict(config))
         except TypeError as e:
             raise ConfigError(f"config: not convertible to JSON: {e}") from e
     path = Path(config)
     if not path.is_file():
         raise ConfigError(f"config: {path} is not a file (expected a YAML file or a mapping)")
-    return path.read_text()
+    return str(path), path.read_text()
 
 
 def render_frame(core: Any, index: int, title: str) -> Any:
@@ -96,9 +103,25 @@ def make_core(
     arguments (rendering arguments are the caller's)."""
     for k in ("render_mode", "width", "height"):
         kwargs.pop(k, None)
-    docs = env_cls.config_docs(**kwargs)
+    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+        raise ConfigError(f"num_envs: must be an integer >= 1, got {n_envs!r}")
+    if max_episode_steps is not None and (
+        isinstance(max_episode_steps, bool)
+        or not isinstance(max_episode_steps, int)
+        or max_episode_steps < 1
+    ):
+        raise ConfigError(
+            f"max_episode_steps: must be None or an integer >= 1, got {max_episode_steps!r}"
+        )
+    sources = env_cls.config_docs(**kwargs)
     return _core.BatchEnv(
-        env_cls._task, str(_config_dir(config_dir)), docs, n_envs, max_episode_steps, auto_reset
+        env_cls._task,
+        str(_config_dir(config_dir)),
+        [text for _, text in sources],
+        n_envs,
+        max_episode_steps,
+        auto_reset,
+        [name for name, _ in sources],
     )
 
 
@@ -191,9 +214,9 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         domain_randomization: bool | Mapping[str, Any] | None = None,
         config: str | os.PathLike[str] | Mapping[str, Any] | None = None,
         **task_kwargs: Any,
-    ) -> list[str]:
+    ) -> list[tuple[str, str]]:
         """The YAML/JSON documents merged over ``configs/env/``, in order: ``config``, then
-        the keyword arguments."""
+        the keyword arguments, each as (name for error messages, text)."""
         over: dict[str, Any] = {"rise_ht": _rise(rise)}
         for name, value in (("tread_m", tread_m), ("n_steps", n_steps), ("friction", friction)):
             if value is not None:
@@ -213,7 +236,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
             )
         over.update(cls.task_overrides(**task_kwargs))
         docs = [d for d in (_overrides(config),) if d is not None]
-        docs.append(json.dumps(over))
+        docs.append(("the keyword arguments", json.dumps(over)))
         return docs
 
     @property

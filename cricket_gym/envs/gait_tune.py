@@ -34,12 +34,14 @@ class CricketGaitTuneEnv(CricketEnv):
 
     ## Episode End
     Terminated when the gait reaches the top (success), fails (a refused lift, no reachable
-    foothold: ``info["termination"]`` has the planner's message), the robot tips, touches the
-    terrain with its body, blows up, or a loop exceeds ``max_loop_s``. Truncated at 200 loops.
+    foothold: ``info["termination"]`` is ``"gait_failure"`` and ``info["gait_failure"]`` has the
+    planner's message), the robot tips, touches the terrain with its body, blows up, or a loop
+    exceeds ``max_loop_s``. Truncated at 200 loops.
 
     ## Info
     The energy keys of ``CricketStairs-v0`` plus ``loop_energy_j``, ``loop_progress_m``,
-    ``loop_energy_per_m``, ``reward_efficiency``, ``reward_terminal`` and the four parameters.
+    ``loop_energy_per_m``, ``reward_efficiency``, ``reward_terminal``, the four parameters and
+    ``gait_failure`` once the gait has given up.
 
     ## Arguments
     The shared ones (see ``CricketStairsEnv``).

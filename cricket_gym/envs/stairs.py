@@ -11,7 +11,7 @@ class CricketStairsEnv(CricketEnv):
     """
     ## Description
     The Cricket, a quadruped whose four legs end in tracks, stands before a staircase
-    (rise 1-4 track heights h_t = 0.1 m, as in Wang & Ramirez-Serrano's paper). In residual
+    (the paper climbs rises of 1-4 track heights h_t = 0.1 m; ``rise`` accepts 0.2-4.5). In residual
     mode (the default) the paper's scripted climbing gait runs inside the simulation and the
     agent adds offsets to its joint targets and belt speeds at every control step (50 Hz); the
     gait's planner re-anchors on the measured state, so the offsets change what it plans next.
@@ -65,7 +65,11 @@ class CricketStairsEnv(CricketEnv):
     ``gymnasium.make("cricket_gym/CricketStairs-v0", rise=1.0, tread_m=None, n_steps=None,
     friction=None, domain_randomization=None, config=None, residual=True,
     residual_scale=None, render_mode=None)``: ``config`` is a YAML file or a mapping overriding
-    ``configs/env/``; None keeps the file's value.
+    ``configs/env/``; None keeps the file's value. ``rise`` is in h_t, 0.2-4.5 (lower steps
+    count as flat ground); ``friction`` at least 0.45 (on less the planted tracks slip out
+    from under the gait's stance), with domain randomisation its lowest scaled value too.
+    Actions of any integer or float dtype (arrays or lists) are accepted and cast; values
+    outside [-1, 1] are clipped.
 
     ## Version History
     * v0: initial version.

@@ -22,6 +22,16 @@ pub enum Error {
         /// What was wrong and what was expected.
         message: String,
     },
+    /// The scripted gait cannot go on: a lift it refuses (the stability margin would be too
+    /// small), a foothold or body position it cannot find, a stall, or a blow-up during one of
+    /// its moves. An outcome of a climb, not a wrong input.
+    #[error("gait failure in `{what}`: {message}")]
+    Gait {
+        /// Which part of the gait (climb, gait, move, roll).
+        what: String,
+        /// Why it stopped.
+        message: String,
+    },
     /// Inverse kinematics found no solution inside the joint limits.
     #[error("inverse kinematics for leg {leg}: {message}")]
     Unreachable {
@@ -60,6 +70,14 @@ impl Error {
     pub fn invalid(name: impl Into<String>, message: impl Into<String>) -> Self {
         Error::InvalidInput {
             name: name.into(),
+            message: message.into(),
+        }
+    }
+
+    /// Shorthand for [`Error::Gait`].
+    pub fn gait(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Gait {
+            what: what.into(),
             message: message.into(),
         }
     }

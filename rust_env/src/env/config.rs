@@ -13,6 +13,18 @@ use crate::locomotion::rolling::RollParams;
 use crate::physics::terrain::CourseSpec;
 use crate::yaml::{in_range, non_negative, parse_yaml, positive, read_file};
 
+/// The lowest step rise (h_t) a stairs or gait-tuning episode accepts: lower steps count as
+/// flat ground (`ModeSwitchParams::min_rise_m`, 0.02 m = 0.2 h_t of the default robot).
+pub const MIN_STEP_RISE_HT: f64 = 0.2;
+
+/// The lowest terrain friction an environment accepts (with domain randomisation: friction
+/// times the lowest friction scale). Measured with each task's first episode on a 1 h_t step
+/// (zero actions): at 0.40 the stairs and gait-tuning climbs fail at their first step (the
+/// tracks slip out from under the stance while it settles; the mode switch's walking mode is
+/// the same gait), at 0.42 the gait-tuning climb fails in Phase 3, from 0.44 both climb; 0.45
+/// keeps a small margin.
+pub const MIN_FRICTION: f64 = 0.45;
+
 /// The three tasks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Task {
@@ -267,7 +279,57 @@ impl EnvConfig {
         };
         let cfg: EnvConfig = parse_yaml(&merged, &name).map_err(strip_location)?;
         cfg.validate(&name)?;
+        cfg.validate_for(task, &name)?;
         Ok(cfg)
+    }
+
+    /// What only some tasks need: a stairs or gait-tuning episode needs a step the robot can
+    /// tell from flat ground.
+    pub fn validate_for(&self, task: Task, src: &str) -> Result<()> {
+        let lowest = if self.domain_randomization {
+            self.friction * self.randomize.friction_scale.bounds().0
+        } else {
+            self.friction
+        };
+        if lowest < MIN_FRICTION {
+            let (field, what) = if self.domain_randomization && self.friction >= MIN_FRICTION {
+                (
+                    "randomize.friction_scale",
+                    format!(
+                        "its lowest scale puts the friction at {lowest:.3} ({} x {})",
+                        self.friction,
+                        self.randomize.friction_scale.bounds().0
+                    ),
+                )
+            } else {
+                ("friction", format!("got {lowest:.3}"))
+            };
+            return Err(Error::config(
+                src,
+                field,
+                format!(
+                    "the friction must be at least {MIN_FRICTION}, {what}: below it the planted \
+                     tracks slip out from under the scripted gait's stance and every episode \
+                     fails at its first step; allowed: friction in [{MIN_FRICTION}, 3]"
+                ),
+            ));
+        }
+        if task != Task::ModeSwitch {
+            let (low, _) = self.rise_ht.bounds();
+            if low < MIN_STEP_RISE_HT {
+                return Err(Error::config(
+                    src,
+                    "rise_ht",
+                    format!(
+                        "must be at least {MIN_STEP_RISE_HT} h_t for a stairs task, got {low}: \
+                         a lower step is a bump the gait and the mode switch treat as flat \
+                         ground (ModeSwitchParams::min_rise_m), so there is nothing to climb; \
+                         allowed: [{MIN_STEP_RISE_HT}, 4.5]"
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Check every value; the error names the field and the allowed range.

@@ -27,6 +27,10 @@ use crate::robot::config::RobotConfig;
 use crate::robot::energy::SlidingEnergyWindow;
 use crate::robot::kinematics::{CRICKET_LOWER, CRICKET_UPPER};
 
+/// How far below the top level a track's contact may be and still count as on top (m): the
+/// tracks sag into the contact solver by a few millimetres.
+const ON_TOP_TOLERANCE_M: f64 = 0.02;
+
 /// The gait parameters `CricketGaitTune-v0` sets, in action order.
 pub const GAIT_TUNE_PARAMS: [&str; 4] = [
     "stride_m",
@@ -260,13 +264,17 @@ impl Tracker {
         }
     }
 
+    /// `leg`'s track rests on the top level: every contact of it is within
+    /// [`ON_TOP_TOLERANCE_M`] of the top, or within half the rise on a lower step (so that
+    /// a track on the floor below never counts).
     fn on_top(&self, s: &State, leg: usize) -> bool {
+        let tolerance = ON_TOP_TOLERANCE_M.min(0.5 * (self.top_z - self.floor_z));
         s.track_contact[leg]
             && s.contact_points
                 .iter()
                 .zip(&s.contact_legs)
                 .filter(|(_, &l)| l == leg)
-                .all(|(p, _)| p[2] > self.top_z - 0.02)
+                .all(|(p, _)| p[2] > self.top_z - tolerance)
     }
 
     /// After a step: did the episode end, and how?
@@ -501,6 +509,7 @@ fn stairs_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     } = setup;
     settle(&mut sim)?;
     let mut tr = Tracker::new(&sim, &ctx.cfg, rise_ht, None);
+    ctx.time_origin_s = tr.t0;
     let s = sim.state();
     let mut first = StepOut {
         obs: stairs_obs(s, 0.0),
@@ -710,6 +719,7 @@ fn gait_tune_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     } = setup;
     settle(&mut sim)?;
     let mut tr = Tracker::new(&sim, &ctx.cfg, rise_ht, None);
+    ctx.time_origin_s = tr.t0;
     let riser_x = sim
         .terrain()
         .obstacles
@@ -734,10 +744,15 @@ fn gait_tune_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
     let params = c.params().clone();
     drop(c);
     let s = sim.state();
+    // Why the scripted gait gave up, if it did (`info["gait_failure"]`).
+    let mut gait_failure = None;
     match r {
         Err(Error::Interrupted(_)) if hook.tr.end.is_none() => return Ok(()),
         Err(Error::Interrupted(_)) => {}
-        Err(e) => hook.tr.fail(format!("gait: {e}")),
+        Err(e) => {
+            hook.tr.fail("gait_failure");
+            gait_failure = Some(e.to_string());
+        }
         Ok(_) => {
             if hook.tr.end.is_none() {
                 hook.tr.end = Some(End::Success);
@@ -757,7 +772,10 @@ fn gait_tune_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
         Some(End::Success) => e.success_bonus,
         _ => -e.failure_penalty,
     };
-    let out = hook.out(s, 0, &params, r_loop + terminal, true);
+    let mut out = hook.out(s, 0, &params, r_loop + terminal, true);
+    if let Some(g) = gait_failure {
+        out.info.text.push(("gait_failure", Some(g)));
+    }
     hook.ctx.reply(out);
     hook.ctx.serve_ended(&sim)
 }
@@ -997,6 +1015,7 @@ fn mode_switch_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
         cleared: false,
         ctx,
     };
+    sw.ctx.time_origin_s = sw.tr.t0;
     let first = sw.out(sim.state(), 0.0, false);
     sw.ctx.reply(first);
     let a = sw.ctx.next_action(&sim)?;

@@ -94,6 +94,9 @@ pub(crate) struct Ctx<'y> {
     /// The config files, read once when the environment was made.
     pub files: Arc<EnvFiles>,
     pub task: Task,
+    /// Simulated time at which the episode's clock (`info["time_s"]`) starts; rendered frames
+    /// show the same clock.
+    pub time_origin_s: f64,
 }
 
 impl Ctx<'_> {
@@ -134,7 +137,8 @@ impl Ctx<'_> {
             match cmd {
                 Cmd::Step(a) => return Ok(a),
                 Cmd::Render => {
-                    let d = RenderData::from_sim(sim);
+                    let mut d = RenderData::from_sim(sim);
+                    d.time_s -= self.time_origin_s;
                     self.send(Reply::Render(Box::new(d)));
                 }
                 Cmd::Panic => panic!("deliberate test panic inside an episode"),
@@ -200,6 +204,7 @@ impl Env {
                 cfg,
                 files,
                 task,
+                time_origin_s: 0.0,
             };
             main_loop(&mut ctx, episode);
         });
@@ -411,6 +416,7 @@ fn main_loop(ctx: &mut Ctx, episode: EpisodeFn) {
         match cmd {
             Cmd::Close => return,
             Cmd::Reset(seed) => {
+                ctx.time_origin_s = 0.0;
                 let r = catch_unwind(AssertUnwindSafe(|| episode(ctx, seed)));
                 let err = match r {
                     Ok(Ok(())) | Ok(Err(Error::Interrupted(_))) => None,

@@ -634,9 +634,9 @@ impl<'a> Climber<'a> {
             }
         }
         if !explain {
-            return Err(Error::invalid("climb", "no safe pose (not explained)"));
+            return Err(Error::gait("climb", "no safe pose (not explained)"));
         }
-        Err(Error::invalid(
+        Err(Error::gait(
             "climb",
             format!(
                 "leg {}: no track pitch puts the tip at {:.3?} (body frame) in a safe pose; \
@@ -775,7 +775,7 @@ impl<'a> Climber<'a> {
                 })
                 .fold(0.0, f64::max);
             if worst > PLANTED_SWEEP_M {
-                return Err(Error::invalid(
+                return Err(Error::gait(
                     "climb",
                     format!(
                         "refusing a move that swings planted leg {}'s tip {worst:.3} m off its \
@@ -1261,7 +1261,7 @@ impl<'a> Climber<'a> {
                 self.why.borrow_mut()[leg] = why;
                 return Ok(false);
             }
-            return Err(Error::invalid("gait", why));
+            return Err(Error::gait("gait", why));
         }
         let (x1, h) = (plan.0, plan.1);
         // The planted tracks may have crept during the shift: the others must still hold.
@@ -1609,9 +1609,9 @@ impl<'a> Climber<'a> {
         // riser ahead (m).
         let to_stop = |c: &Self, leg: usize| -> Result<f64> {
             let f = c.feet[leg];
-            let x = c.riser_ahead(f.x, f.y, c.level_of(leg)).ok_or_else(|| {
-                Error::invalid("climb", format!("no riser ahead of rear leg {leg}"))
-            })?;
+            let x = c
+                .riser_ahead(f.x, f.y, c.level_of(leg))
+                .ok_or_else(|| Error::gait("climb", format!("no riser ahead of rear leg {leg}")))?;
             Ok(x - c.p.riser_gap_m - c.track_r - c.track_len - f.x)
         };
         // Centre the body between the tracks (a lift's side shift may have left it aside),
@@ -1761,7 +1761,7 @@ impl<'a> Climber<'a> {
             }
             if !stepped {
                 let why = self.why.borrow()[leg].clone();
-                return Err(Error::invalid(
+                return Err(Error::gait(
                     "climb",
                     format!("phase 3: rear leg {leg} cannot step up: {why}"),
                 ));
@@ -2032,7 +2032,7 @@ impl<'a> Climber<'a> {
                     .filter(|w| !w.is_empty())
                     .cloned()
                     .collect();
-                return Err(Error::invalid(
+                return Err(Error::gait(
                     "climb",
                     format!(
                         "stalled in cycle {cycle}: no leg found a reachable foothold \
@@ -2047,7 +2047,7 @@ impl<'a> Climber<'a> {
             }
             *self.why.borrow_mut() = Default::default();
         }
-        Err(Error::invalid(
+        Err(Error::gait(
             "climb",
             format!("not on top after {max_cycles} cycles"),
         ))

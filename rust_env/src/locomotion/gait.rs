@@ -26,7 +26,7 @@ impl Gait {
     fn swing(&self, r: &mut MoveRunner, leg: usize) -> Result<()> {
         let margin = margin_without_leg(r.sim.state(), leg);
         if margin < self.params.min_stability_margin_m {
-            return Err(Error::invalid(
+            return Err(Error::gait(
                 "gait",
                 format!(
                     "refusing to lift leg {leg}: the other legs' stability margin would be \

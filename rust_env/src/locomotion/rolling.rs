@@ -560,7 +560,7 @@ impl RollController {
         let (targets, speeds) = self.targets(sim)?;
         let s = sim.step(&targets, &speeds)?;
         if let Some(term) = &s.termination {
-            return Err(Error::invalid("roll", term.to_string()));
+            return Err(Error::gait("roll", term.to_string()));
         }
         self.observe(s);
         Ok(s)

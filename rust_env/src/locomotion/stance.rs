@@ -353,7 +353,7 @@ impl<'a> MoveRunner<'a> {
 }
 
 fn blow_up(t: &Termination) -> Error {
-    Error::invalid("move", t.to_string())
+    Error::gait("move", t.to_string())
 }
 
 /// Stability margin (m) over the contacts of every leg but `lifted`, from a state.

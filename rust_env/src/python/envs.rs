@@ -148,7 +148,8 @@ impl PyBatchEnv {
 #[pymethods]
 impl PyBatchEnv {
     #[new]
-    #[pyo3(signature = (task, config_dir, config_docs, n_envs, max_episode_steps=None, auto_reset=false))]
+    #[pyo3(signature = (task, config_dir, config_docs, n_envs, max_episode_steps=None, auto_reset=false, config_names=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         task: &str,
@@ -157,18 +158,21 @@ impl PyBatchEnv {
         n_envs: usize,
         max_episode_steps: Option<u64>,
         auto_reset: bool,
+        config_names: Option<Vec<String>>,
     ) -> PyResult<Self> {
+        let doc_name = |k: usize| {
+            config_names
+                .as_ref()
+                .and_then(|n| n.get(k).cloned())
+                .unwrap_or_else(|| format!("config document {k}"))
+        };
         let task = Task::from_name(task).map_err(|e| to_py_err(py, e))?;
         let mut over = serde_yaml::Value::Null;
         for (k, doc) in config_docs.iter().enumerate() {
             let v: serde_yaml::Value = serde_yaml::from_str(doc).map_err(|e| {
                 to_py_err(
                     py,
-                    crate::Error::config(
-                        format!("config document {k}"),
-                        "(document)",
-                        e.to_string(),
-                    ),
+                    crate::Error::config(doc_name(k), "(document)", e.to_string()),
                 )
             })?;
             match (&v, &over) {
@@ -179,7 +183,7 @@ impl PyBatchEnv {
                     return Err(to_py_err(
                         py,
                         crate::Error::config(
-                            format!("config document {k}"),
+                            doc_name(k),
                             "(document)",
                             "expected a mapping of config keys",
                         ),

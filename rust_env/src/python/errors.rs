@@ -6,6 +6,7 @@
 //! ├── ConfigError(CricketGymError, ValueError)
 //! ├── InvalidInputError(CricketGymError, ValueError)
 //! ├── UnreachableError(CricketGymError)
+//! ├── GaitError(CricketGymError)
 //! ├── UrdfError(CricketGymError, ValueError)
 //! └── PhysicsError(CricketGymError)
 //! ```
@@ -32,19 +33,21 @@ pub enum ErrorKind {
     Urdf = 4,
     /// `PhysicsError`: the physics failed.
     Physics = 5,
+    Gait = 6,
 }
 
-static TYPES: [PyOnceLock<Py<PyType>>; 6] = [const { PyOnceLock::new() }; 6];
+static TYPES: [PyOnceLock<Py<PyType>>; 7] = [const { PyOnceLock::new() }; 7];
 
 impl ErrorKind {
     /// Every class, root first.
-    pub const ALL: [ErrorKind; 6] = [
+    pub const ALL: [ErrorKind; 7] = [
         ErrorKind::Base,
         ErrorKind::Config,
         ErrorKind::InvalidInput,
         ErrorKind::Unreachable,
         ErrorKind::Urdf,
         ErrorKind::Physics,
+        ErrorKind::Gait,
     ];
 
     /// The Python class name.
@@ -56,6 +59,7 @@ impl ErrorKind {
             ErrorKind::Unreachable => "UnreachableError",
             ErrorKind::Urdf => "UrdfError",
             ErrorKind::Physics => "PhysicsError",
+            ErrorKind::Gait => "GaitError",
         }
     }
 
@@ -79,6 +83,10 @@ impl ErrorKind {
                 "The URDF file is unreadable or does not describe the robot the config expects."
             }
             ErrorKind::Physics => "The physics simulation failed.",
+            ErrorKind::Gait => {
+                "The scripted gait cannot go on (a refused lift, no foothold or body position, \
+                 a stall); scripted runs report it as a failure, not as this exception."
+            }
         }
     }
 
@@ -133,6 +141,7 @@ pub fn to_py_err(py: Python<'_>, e: crate::Error) -> PyErr {
         Error::Config { .. } | Error::Io { .. } => ErrorKind::Config,
         Error::InvalidInput { .. } => ErrorKind::InvalidInput,
         Error::Unreachable { .. } => ErrorKind::Unreachable,
+        Error::Gait { .. } => ErrorKind::Gait,
         Error::Urdf { .. } => ErrorKind::Urdf,
         Error::Interrupted(_) | Error::Internal(_) => ErrorKind::Base,
     };
