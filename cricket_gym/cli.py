@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import CricketGymError, __version__
+from . import CricketGymError, __version__, soak
 
 
 def _positive_float(text: str) -> float:
@@ -302,6 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_evaluate(sub)
     _add_bench(sub)
     _add_demo(sub)
+    soak.add_subcommand(sub)
     return parser
 
 
