@@ -23,7 +23,7 @@ of theirs at 2 h_t; a climb is clean if it succeeds with a margin above 0.003 m 
 contact.
 
 Each climb is `cargo run --release --example climb` on a copy of `configs/` in a temporary
-folder (``CRICKET_CONFIG_DIR``), two at a time. Results go to ``--out`` as JSON lines.
+folder (``CRICKET_GYM_CONFIG_DIR``), two at a time. Results go to ``--out`` as JSON lines.
 
     cargo build --release --example climb
     python tools/tune_climb.py --samples 150 --seed 2 --out /tmp/tune.jsonl
@@ -91,7 +91,7 @@ def climb(folder: Path, rises: list[float], scales=(1.0, 1.0, 1.0)) -> list[dict
     margin above 0.003 m and no body contact)."""
     env = dict(
         os.environ,
-        CRICKET_CONFIG_DIR=str(folder),
+        CRICKET_GYM_CONFIG_DIR=str(folder),
         CRICKET_CLIMB_SCALES=" ".join(str(s) for s in scales),
     )
     out = subprocess.run(

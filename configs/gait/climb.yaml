@@ -3,7 +3,7 @@
 # paper gives none of these numbers; the values below are what walks the simulated robot on
 # flat ground with a positive stability margin at every step (rust_env/tests/stance.rs).
 # "Tuned" values were chosen by climbing the simulated robot on copies of configs/
-# (`cargo run --release --example climb -- <rises>` with CRICKET_CONFIG_DIR, and
+# (`cargo run --release --example climb -- <rises>` with CRICKET_GYM_CONFIG_DIR, and
 # CRICKET_CLIMB_SCALES for a randomised robot; tools/tune_climb.py drives it); the searches
 # and their figures are in docs/results/README.md.
 stride_m: 0.06               # how far a leg moves forward in one movement loop
