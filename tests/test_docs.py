@@ -86,3 +86,21 @@ def test_no_history_in_the_product() -> None:
             if pattern.search(line):
                 found.append(f"{name}:{n}: {line.strip()[:100]}")
     assert not found, "history in the product:\n" + "\n".join(found)
+
+
+def test_one_environment_variable_names_the_config_folder() -> None:
+    """``CRICKET_GYM_CONFIG_DIR`` is the only name: the package, the examples and the tools
+    read the same variable."""
+    files = subprocess.run(
+        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    other = re.compile(r"\bCRICKET_(?!GYM_)CONFIG_DIR\b")
+    found = [
+        name
+        for name in files
+        if Path(name).suffix in {".py", ".rs", ".md", ".yaml", ".yml", ".toml"}
+        and other.search((ROOT / name).read_text(errors="replace"))
+    ]
+    assert not found, found
+    assert "CRICKET_GYM_CONFIG_DIR" in (ROOT / "cricket_gym" / "__init__.py").read_text()
+    assert "CRICKET_GYM_CONFIG_DIR" in (ROOT / "rust_env" / "examples" / "climb.rs").read_text()
