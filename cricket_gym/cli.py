@@ -164,11 +164,17 @@ def _add_train(sub: Any) -> None:
         description="Train PPO on a cricket_gym environment with rl-baselines3-zoo style "
         "hyperparameters; the run folder holds the resolved config, TensorBoard logs, "
         "checkpoints with their VecNormalize statistics, the best model and the final one. "
-        "Ctrl-C or a kill saves a checkpoint; --resume continues from the newest.",
+        "Checkpoints come every save_freq steps and every checkpoint_every_s seconds (written "
+        "atomically); Ctrl-C saves one; --resume continues from the newest intact one.",
     )
     p.add_argument("--config", type=Path, default=None, help=f"default {DEFAULT_CONFIG}")
     p.add_argument("--env", default=DEFAULT_ENV, help=f"environment id (default {DEFAULT_ENV})")
-    p.add_argument("--timesteps", type=_positive_int, default=None, help="override n_timesteps")
+    p.add_argument(
+        "--timesteps",
+        type=_positive_int,
+        default=None,
+        help="override n_timesteps (with --resume: the run's new total)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", type=Path, default=None, help="default runs/<env>-<time>-s<seed>")
     p.add_argument("--resume", type=Path, default=None, metavar="RUN", help="a run folder")

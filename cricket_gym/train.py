@@ -6,27 +6,47 @@ never ``eval``-ed), ``normalize``, ``env_kwargs`` and PPO's own keyword argument
 and type is checked, with errors that name the key.
 
 A run folder holds ``config.yml`` (the resolved config), ``tb/`` (TensorBoard logs),
-``checkpoints/`` (the model and its VecNormalize statistics every ``save_freq`` steps, written
-atomically), ``best/`` (the best model by periodic evaluation, with its statistics) and
-``final.zip`` / ``final_vecnormalize.pkl``. Ctrl-C or SIGTERM saves a checkpoint before
-stopping; ``--resume RUN`` continues from the newest checkpoint.
+``checkpoints/``, ``best/`` (the best model by periodic evaluation, with its statistics),
+``eval/evaluations.npz`` and ``final.zip`` / ``final_vecnormalize.pkl``.
+
+Checkpoints (``checkpoints/ppo_<steps>_steps.zip`` and ``..._vecnormalize.pkl``) are written
+at every multiple of ``save_freq`` of the run's total step count, also after ``--resume`` (at
+the first step at or past it when ``n_envs`` does not divide ``save_freq``), and between
+rollouts once ``checkpoint_every_s`` seconds have passed since the last one (0: never), so a
+kill, even SIGKILL, loses at most about that much work and the rollout under way. A checkpoint
+due at the last step of a rollout waits for PPO's update on that rollout, so every rollout it
+counts is trained on. Every file is written to a temporary file in the same folder, fsync-ed
+and renamed into place; the statistics are renamed first and the zip records their size and
+SHA-256, so a zip names a complete pair that belongs together. Ctrl-C or SIGTERM stops at the
+next step (after an evaluation under way) and saves a checkpoint; a second one stops at once.
+``--resume RUN`` continues from the newest intact checkpoint: a truncated or corrupt one is
+refused with a message naming the file, moved aside to ``<name>.corrupt``, and the one before
+it is tried. ``--timesteps`` with ``--resume`` sets a new total for the run. The evaluation
+cadence (``eval_freq``) is aligned the same way, and on resume the evaluation log and the best
+mean reward so far are read back, so ``best/`` never goes back to a worse model.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
+import math
 import os
+import pickle
 import re
 import signal
 import sys
+import threading
 import time
+import zipfile
+import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import CONFIG_DIR, ConfigError
+from . import CONFIG_DIR, ConfigError, CricketGymError
 
 DEFAULT_ENV = "cricket_gym/CricketStairs-v0"
 DEFAULT_CONFIG = CONFIG_DIR / "train" / "ppo.yml"
@@ -57,13 +77,16 @@ ZOO_KEYS: dict[str, tuple[type, ...]] = {
     "policy_kwargs": (dict,),
     "normalize": (bool, dict),
 }
-#: Ours, under the file's top-level ``cricket_gym:`` section keyed by env id (rl-zoo ignores
-#: it): the environment's keyword arguments and the evaluation and checkpoint periods.
+#: Ours, under the file's top-level ``cricket_gym:`` section keyed by env id (rl-zoo reads
+#: only the entry of the env id it trains, so it ignores the section; the same keys in that
+#: entry would reach PPO's constructor there and fail): the environment's keyword arguments,
+#: the evaluation period and the checkpoint periods in steps and in seconds.
 EXTRA_KEYS: dict[str, tuple[type, ...]] = {
     "env_kwargs": (dict,),
     "eval_freq": (int,),
     "n_eval_episodes": (int,),
     "save_freq": (int,),
+    "checkpoint_every_s": (int, float),
 }
 POLICY_KWARGS: dict[str, tuple[type, ...]] = {
     "net_arch": (list, dict),
@@ -89,6 +112,7 @@ class TrainConfig:
     eval_freq: int = 10_000
     n_eval_episodes: int = 5
     save_freq: int = 10_000
+    checkpoint_every_s: float = 300.0
     ppo: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -106,6 +130,7 @@ class TrainConfig:
             "eval_freq": self.eval_freq,
             "n_eval_episodes": self.n_eval_episodes,
             "save_freq": self.save_freq,
+            "checkpoint_every_s": self.checkpoint_every_s,
         }
         return {self.env_id: d, "cricket_gym": {self.env_id: extra}}
 
@@ -178,6 +203,11 @@ def parse_config(doc: Mapping[str, Any], env_id: str, where: str) -> TrainConfig
     for key in ("n_envs", "n_timesteps", "eval_freq", "n_eval_episodes", "save_freq"):
         if getattr(cfg, key) < 1:
             raise ConfigError(f"{where}: `{key}` must be >= 1, got {getattr(cfg, key)}")
+    if not (math.isfinite(cfg.checkpoint_every_s) and cfg.checkpoint_every_s >= 0):
+        raise ConfigError(
+            f"{where}: `cricket_gym.{env_id}.checkpoint_every_s` must be a number >= 0 "
+            f"(seconds; 0 turns wall-time checkpoints off), got {cfg.checkpoint_every_s!r}"
+        )
     if cfg.policy not in ("MlpPolicy",):
         raise ConfigError(f"{where}: `policy` must be 'MlpPolicy', got {cfg.policy!r}")
     for key in ("learning_rate", "clip_range"):
@@ -235,22 +265,142 @@ def set_threads() -> None:
         torch.set_num_interop_threads(1)
 
 
-def _atomic_save(save: Any, path: Path) -> None:
-    """Save through ``save(tmp)`` then rename, so a kill never leaves half a file."""
-    tmp = path.with_name(path.name + ".tmp")
-    save(tmp)
-    written = tmp if tmp.exists() else tmp.with_name(tmp.name + ".zip")
-    os.replace(written, path)
+#: The member of a checkpoint zip that records its step count and its statistics' digest.
+MANIFEST = "cricket_gym_checkpoint.json"
+
+
+class CheckpointError(CricketGymError):
+    """A saved model or its statistics is truncated, corrupt or missing; names the file."""
+
+
+def _stats_path(model_zip: Path) -> Path:
+    """``x.zip``'s VecNormalize statistics: ``x_vecnormalize.pkl`` beside it."""
+    return model_zip.with_name(model_zip.stem + "_vecnormalize.pkl")
+
+
+def _temp_path(path: Path) -> Path:
+    """A hidden temporary file beside ``path`` (the same folder, so a rename is atomic)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def _fsync(path: Path) -> None:
+    """Flush a file's or a folder's contents (a folder's: its renames) to the disk."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        with contextlib.suppress(OSError):  # folders cannot be fsync-ed everywhere
+            os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _replace_all(files: list[tuple[Path, bytes]]) -> None:
+    """Write every ``(path, data)`` to a temporary file beside it and fsync them all, then
+    rename them into place in the order given, so that a kill leaves each path either as it
+    was or complete, and the renames of a pair follow each other at once."""
+    temps: list[Path] = []
+    try:
+        for path, data in files:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = _temp_path(path)
+            temps.append(tmp)
+            with open(tmp, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+        for (path, _), tmp in zip(files, temps, strict=True):
+            os.replace(tmp, path)
+    except BaseException:
+        for tmp in temps:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        raise
+    for folder in {path.parent for path, _ in files}:
+        _fsync(folder)
 
 
 def save_model(model: Any, venv: Any, stem: Path) -> None:
-    """``stem.zip`` and, with normalisation, ``stem_vecnormalize.pkl``, atomically."""
+    """``stem.zip`` and, with normalisation, ``stem_vecnormalize.pkl``, atomically.
+
+    The statistics are renamed into place first and the zip, renamed last, records their size
+    and SHA-256 (member ``cricket_gym_checkpoint.json``, with the step count; stable-baselines3
+    ignores it), so a zip always names a complete pair that belongs together."""
+    import io
+
     from stable_baselines3.common.vec_env import VecNormalize
 
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    _atomic_save(model.save, stem.with_suffix(".zip"))
+    model_zip = stem.with_name(stem.name + ".zip")
+    files: list[tuple[Path, bytes]] = []
+    record: dict[str, Any] = {"num_timesteps": int(model.num_timesteps), "vecnormalize": None}
     if isinstance(venv, VecNormalize):
-        _atomic_save(venv.save, stem.with_name(stem.name + "_vecnormalize.pkl"))
+        stats = pickle.dumps(venv)  # what VecNormalize.save writes
+        files.append((_stats_path(model_zip), stats))
+        record["vecnormalize"] = {
+            "file": _stats_path(model_zip).name,
+            "bytes": len(stats),
+            "sha256": hashlib.sha256(stats).hexdigest(),
+        }
+    buf = io.BytesIO()
+    model.save(buf)
+    with zipfile.ZipFile(buf, "a") as z:
+        z.writestr(MANIFEST, json.dumps(record))
+    files.append((model_zip, buf.getvalue()))
+    _replace_all(files)
+
+
+def verify_checkpoint(path: str | os.PathLike[str], normalized: bool = False) -> dict[str, Any]:
+    """Check a saved model and its statistics without loading them; returns the zip's record
+    (``num_timesteps``, ``vecnormalize``; empty for zips saved without one).
+
+    The zip must be complete and every member must pass its CRC check; the statistics beside
+    it must have the size and SHA-256 the zip records (without a record: they must unpickle);
+    ``normalized``: the statistics must exist. Raises :class:`CheckpointError` naming the file
+    that fails."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as z:
+            bad = z.testzip()
+            names = set(z.namelist())
+            record = json.loads(z.read(MANIFEST)) if MANIFEST in names else {}
+    except FileNotFoundError as e:
+        raise CheckpointError(f"{path}: no such checkpoint") from e
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as e:
+        raise CheckpointError(
+            f"{path}: truncated or corrupt checkpoint (not a readable zip: {e})"
+        ) from e
+    if bad is not None:
+        raise CheckpointError(f"{path}: corrupt checkpoint (member {bad!r} fails its CRC check)")
+    if not {"data", "policy.pth"} <= names or not isinstance(record, dict):
+        raise CheckpointError(
+            f"{path}: truncated or corrupt checkpoint (no stable-baselines3 `data` and "
+            "`policy.pth` in it)"
+        )
+    stats = _stats_path(path)
+    want = record.get("vecnormalize")
+    if want:
+        try:
+            data = stats.read_bytes()
+        except OSError as e:
+            raise CheckpointError(
+                f"{stats}: missing or unreadable ({e}); {path.name} was saved with it"
+            ) from e
+        if len(data) != want["bytes"] or hashlib.sha256(data).hexdigest() != want["sha256"]:
+            raise CheckpointError(
+                f"{stats}: truncated or corrupt ({len(data)} bytes; {path.name} was saved with "
+                f"{want['bytes']} bytes of another SHA-256)"
+            )
+    elif stats.is_file():
+        try:
+            pickle.loads(stats.read_bytes())
+        except Exception as e:
+            raise CheckpointError(f"{stats}: truncated or corrupt ({type(e).__name__}: {e})") from e
+    elif normalized:
+        raise CheckpointError(
+            f"{stats}: missing; the run normalises observations, so {path.name} needs it"
+        )
+    return record
 
 
 def checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
@@ -280,60 +430,196 @@ def make_venv(cfg: TrainConfig, seed: int, n_envs: int | None = None, training: 
     return venv
 
 
+def _set_aside(model_zip: Path) -> Path:
+    """Rename a refused checkpoint (the zip and its statistics) to ``<name>.corrupt``."""
+    for p in (model_zip, _stats_path(model_zip)):
+        with contextlib.suppress(FileNotFoundError):
+            os.replace(p, p.with_name(p.name + ".corrupt"))
+    return model_zip.with_name(model_zip.name + ".corrupt")
+
+
+def _remove_temp_files(run_dir: Path) -> None:
+    """Temporary files that a killed process left (they were never renamed into place)."""
+    for pattern in (".*.tmp", ".*.tmp.npz"):
+        for p in run_dir.rglob(pattern):
+            with contextlib.suppress(OSError):
+                p.unlink()
+
+
+def _resume_from(run_dir: Path, venv: Any) -> tuple[Any, Any, int]:
+    """The newest intact checkpoint of ``run_dir`` loaded onto ``venv``: (model, its venv,
+    steps). Refused ones are named on stderr and moved aside; the previous one is tried."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    found = checkpoints(run_dir)
+    if not found:
+        raise ConfigError(f"--resume {run_dir}: no checkpoint to resume from")
+    normalized = isinstance(venv, VecNormalize)
+    refused: list[str] = []
+    for steps, path in reversed(found):
+        try:
+            record = verify_checkpoint(path, normalized=normalized)
+            if record.get("num_timesteps", steps) != steps:
+                raise CheckpointError(
+                    f"{path}: records {record['num_timesteps']} steps, its name {steps}"
+                )
+        except CheckpointError as e:
+            aside = _set_aside(path)
+            refused.append(path.name)
+            print(f"cricket-gym train: refusing {e}; moved aside to {aside.name}", file=sys.stderr)
+            continue
+        env = VecNormalize.load(str(_stats_path(path)), venv.venv) if normalized else venv
+        model = PPO.load(str(path), env=env, device="cpu")
+        if refused:
+            print(
+                f"cricket-gym train: resuming from the previous intact checkpoint {path} "
+                f"({steps} steps)",
+                file=sys.stderr,
+            )
+        return model, env, steps
+    raise CheckpointError(
+        f"--resume {run_dir}: no intact checkpoint (refused {', '.join(refused)})"
+    )
+
+
+class _Stop:
+    """Set by SIGINT or SIGTERM: training stops at the next step and saves a checkpoint."""
+
+    requested = False
+
+
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM (a kill) stops training like Ctrl-C, so the checkpoint is saved."""
+def _stop_on_signals() -> Iterator[_Stop]:
+    """Ctrl-C or SIGTERM asks training to stop at the next step (a second one raises
+    KeyboardInterrupt at once), so no signal lands inside an update or a write."""
+    stop = _Stop()
 
     def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+        if stop.requested:
+            raise KeyboardInterrupt
+        stop.requested = True
+        print(
+            f"cricket-gym train: {signal.Signals(signum).name}: stopping at the next step "
+            "(again to stop at once)",
+            file=sys.stderr,
+        )
 
-    old = signal.signal(signal.SIGTERM, handler)
+    if threading.current_thread() is not threading.main_thread():
+        yield stop  # signal handlers can only be set in the main thread
+        return
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        yield stop
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
-def _callbacks(cfg: TrainConfig, run_dir: Path, venv: Any, seed: int) -> list[Any]:
+def _callbacks(cfg: TrainConfig, run_dir: Path, seed: int, stop: _Stop) -> list[Any]:
+    import numpy as np
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
     class Checkpoint(BaseCallback):
-        """Model and VecNormalize statistics every ``save_freq`` environment steps."""
+        """The model and its statistics at every multiple of ``save_freq`` of the total step
+        count (one taken at a rollout's last step waits for PPO's update on that rollout) and
+        between rollouts once ``checkpoint_every_s`` have passed since the last one."""
+
+        def _init_callback(self) -> None:
+            self.mark = self.model.num_timesteps // cfg.save_freq
+            self.last_save = time.monotonic()
+            self.pending = False
+
+        def _save(self) -> None:
+            steps = self.model.num_timesteps
+            stem = run_dir / "checkpoints" / f"ppo_{steps}_steps"
+            save_model(self.model, self.model.get_env(), stem)
+            self.last_save = time.monotonic()
+            self.pending = False
+
+        def _on_step(self) -> bool:
+            if stop.requested:
+                return False
+            k = self.num_timesteps // cfg.save_freq
+            if k > self.mark:
+                self.mark = k
+                rollout_full = self.locals.get("n_steps", 0) + 1 >= self.locals.get(
+                    "n_rollout_steps", self.model.n_steps
+                )
+                if rollout_full:
+                    self.pending = True
+                else:
+                    self._save()
+            return True
+
+        def _on_rollout_start(self) -> None:
+            every = cfg.checkpoint_every_s
+            if self.pending or (every > 0 and time.monotonic() - self.last_save >= every):
+                self._save()
+
+    class Best(BaseCallback):
+        def _on_step(self) -> bool:
+            save_model(self.model, self.model.get_env(), run_dir / "best" / "best_model")
+            return True
+
+    class Evaluator(EvalCallback):
+        """SB3's evaluation at every multiple of ``eval_freq`` of the total step count, its
+        log (``eval/evaluations.npz``) and the best model written atomically; on resume the
+        log and the best mean reward so far are read back, so ``best/`` never regresses."""
 
         def __init__(self) -> None:
-            super().__init__()
-            self.last = 0
+            super().__init__(
+                make_venv(cfg, seed + 10_000, n_envs=1, training=False),
+                n_eval_episodes=cfg.n_eval_episodes,
+                eval_freq=1,  # every call that _on_step lets through
+                log_path=str(run_dir / "eval"),
+                best_model_save_path=None,  # Best saves the model with its statistics
+                deterministic=True,
+                callback_on_new_best=Best(),
+                verbose=0,
+            )
+            self.log_file = run_dir / "eval" / "evaluations.npz"
+            # SB3 writes the log here (numpy adds .npz); _on_step renames it into place.
+            self.log_path = str(self.log_file.with_name(f".evaluations.{os.getpid()}.tmp"))
+
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            self.mark = self.model.num_timesteps // cfg.eval_freq
+            if not self.log_file.is_file():
+                return
+            try:
+                with np.load(self.log_file) as d:
+                    self.evaluations_timesteps = [int(t) for t in d["timesteps"]]
+                    self.evaluations_results = [list(r) for r in d["results"]]
+                    self.evaluations_length = [list(r) for r in d["ep_lengths"]]
+                    if "successes" in d:
+                        self.evaluations_successes = [list(r) for r in d["successes"]]
+            except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+                print(f"cricket-gym train: {self.log_file} unreadable ({e})", file=sys.stderr)
+                return
+            if self.evaluations_results and (run_dir / "best" / "best_model.zip").is_file():
+                self.best_mean_reward = max(float(np.mean(r)) for r in self.evaluations_results)
 
         def _on_step(self) -> bool:
-            if self.num_timesteps - self.last >= cfg.save_freq:
-                self.last = self.num_timesteps
-                save_model(
-                    self.model,
-                    self.model.get_env(),
-                    run_dir / "checkpoints" / f"ppo_{self.num_timesteps}_steps",
-                )
-            return True
+            k = self.num_timesteps // cfg.eval_freq
+            if stop.requested or k <= self.mark:
+                return True
+            self.mark = k
+            go_on = super()._on_step()
+            written = Path(self.log_path + ".npz")
+            if written.is_file():
+                _fsync(written)
+                os.replace(written, self.log_file)
+                _fsync(self.log_file.parent)
+            return go_on
 
-    class SaveStatsWithBest(BaseCallback):
-        def _on_step(self) -> bool:
-            env = self.model.get_env()
-            if hasattr(env, "save"):
-                _atomic_save(env.save, run_dir / "best" / "best_model_vecnormalize.pkl")
-            return True
+    return [Checkpoint(), Evaluator()]
 
-    eval_env = make_venv(cfg, seed + 10_000, n_envs=1, training=False)
-    every = max(cfg.eval_freq // cfg.n_envs, 1)
-    evaluator = EvalCallback(
-        eval_env,
-        n_eval_episodes=cfg.n_eval_episodes,
-        eval_freq=every,
-        best_model_save_path=str(run_dir / "best"),
-        log_path=str(run_dir / "eval"),
-        deterministic=True,
-        callback_on_new_best=SaveStatsWithBest(),
-        verbose=0,
-    )
-    return [Checkpoint(), evaluator]
+
+def _write_yaml(path: Path, doc: Mapping[str, Any]) -> None:
+    import yaml
+
+    _replace_all([(path, yaml.safe_dump(dict(doc), sort_keys=False).encode())])
 
 
 def train(
@@ -346,29 +632,29 @@ def train(
     resume: str | os.PathLike[str] | None = None,
     progress_bar: bool = True,
 ) -> Path:
-    """Train (or resume) a run; returns its folder. See the module docstring."""
+    """Train (or resume) a run; returns its folder. See the module docstring. With
+    ``resume``, ``timesteps`` (if given) is the run's new total and ``config``, ``env_id``,
+    ``seed`` and ``run_dir`` are the run's own."""
     import yaml
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
 
     set_threads()
+    if timesteps is not None and timesteps < 1:
+        raise ConfigError(f"--timesteps must be >= 1, got {timesteps}")
     if resume is not None:
         rdir = Path(resume)
         if not (rdir / "config.yml").is_file():
             raise ConfigError(f"--resume {rdir}: not a run folder (no config.yml)")
         meta = yaml.safe_load((rdir / "config.yml").read_text())
         env_id, seed = meta["env_id"], int(meta["seed"])
-
         cfg = parse_config(meta["hyperparameters"], env_id, str(rdir / "config.yml"))
-        done = checkpoints(rdir)
-        if not done:
-            raise ConfigError(f"--resume {rdir}: no checkpoint to resume from")
-        steps, ckpt = done[-1]
+        if timesteps is not None and timesteps != cfg.n_timesteps:
+            cfg.n_timesteps = timesteps
+            _write_yaml(rdir / "config.yml", {**meta, "hyperparameters": cfg.as_dict()})
+        _remove_temp_files(rdir)
     else:
         cfg = load_config(config or DEFAULT_CONFIG, env_id)
         if timesteps is not None:
-            if timesteps < 1:
-                raise ConfigError(f"--timesteps must be >= 1, got {timesteps}")
             cfg.n_timesteps = timesteps
         stamp = time.strftime("%Y%m%d-%H%M%S")
         rdir = (
@@ -387,15 +673,13 @@ def train(
             "command": " ".join(sys.argv),
             "hyperparameters": cfg.as_dict(),
         }
-        (rdir / "config.yml").write_text(yaml.safe_dump(meta, sort_keys=False))
-        steps, ckpt = 0, None
+        _write_yaml(rdir / "config.yml", meta)
 
     venv = make_venv(cfg, seed)
-    if ckpt is not None:
-        stats = ckpt.with_name(ckpt.stem + "_vecnormalize.pkl")
-        if isinstance(venv, VecNormalize) and stats.exists():
-            venv = VecNormalize.load(str(stats), venv.venv)
-        model = PPO.load(str(ckpt), env=venv, device="cpu")
+    if resume is not None:
+        model, venv, steps = _resume_from(rdir, venv)
+        model.tensorboard_log = str(rdir / "tb")  # the run folder may have moved
+        model._last_obs = None  # learn() resets the fresh environments
     else:
         ppo = {k: _schedule(v) for k, v in cfg.ppo.items()}
         model = PPO(
@@ -408,32 +692,36 @@ def train(
             verbose=0,
             **ppo,
         )
+        steps = 0
     remaining = cfg.n_timesteps - steps
-    interrupted = False
-    try:
-        with _sigterm_as_interrupt():
+    with _stop_on_signals() as stop:
+        try:
             if remaining > 0:
-                model.learn(
-                    total_timesteps=remaining,
-                    callback=_callbacks(cfg, rdir, model.get_env(), seed),
-                    reset_num_timesteps=ckpt is None,
-                    tb_log_name="PPO",
-                    progress_bar=progress_bar,
-                )
-    except KeyboardInterrupt:
-        interrupted = True
-    save_model(
-        model,
-        model.get_env(),
-        rdir / "checkpoints" / f"ppo_{model.num_timesteps}_steps",
-    )
-    if not interrupted:
-        save_model(model, model.get_env(), rdir / "final")
-        (rdir / "final.json").write_text(
-            json.dumps({"env_id": env_id, "env_kwargs": cfg.env_kwargs, "seed": seed}, indent=2)
+                callbacks = _callbacks(cfg, rdir, seed, stop)
+                try:
+                    model.learn(
+                        total_timesteps=remaining,
+                        callback=callbacks,
+                        reset_num_timesteps=resume is None,
+                        tb_log_name="PPO",
+                        progress_bar=progress_bar,
+                    )
+                finally:
+                    callbacks[-1].eval_env.close()
+        except KeyboardInterrupt:
+            stop.requested = True
+        finished = model.num_timesteps >= cfg.n_timesteps
+        save_model(
+            model,
+            model.get_env(),
+            rdir / "checkpoints" / f"ppo_{model.num_timesteps}_steps",
         )
+        if finished:
+            save_model(model, model.get_env(), rdir / "final")
+            info = {"env_id": env_id, "env_kwargs": cfg.env_kwargs, "seed": seed}
+            _replace_all([(rdir / "final.json", json.dumps(info, indent=2).encode())])
     venv.close()
-    if interrupted:
+    if not finished:
         print(f"interrupted at {model.num_timesteps} steps; resume with --resume {rdir}")
         raise KeyboardInterrupt
     return rdir

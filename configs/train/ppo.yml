@@ -3,7 +3,11 @@
 # and PPO's keyword arguments, so that the zoo can use this file too
 # (`python -m rl_zoo3.train --algo ppo --env <id> --gym-packages cricket_gym -conf
 # configs/train/ppo.yml`). What the zoo has no key for (the environment's keyword arguments,
-# evaluation and checkpoint periods) is under `cricket_gym:`, which the zoo ignores.
+# evaluation and checkpoint periods) is under `cricket_gym:`, which the zoo ignores (it reads
+# only the entry of the env id it trains; there these keys would reach PPO and fail).
+# Checkpoints are written at every multiple of save_freq steps of the run and, between
+# rollouts, once checkpoint_every_s seconds of wall time have passed since the last one (0:
+# off), so a kill loses at most that much work.
 # cricket_gym/train.py validates every key and never evaluates a string.
 #
 # ASSUMPTION: the values start from the zoo's PPO settings for MuJoCo locomotion (Ant,
@@ -61,12 +65,15 @@ cricket_gym:
     eval_freq: 25000
     n_eval_episodes: 3
     save_freq: 25000
+    checkpoint_every_s: 300
   cricket_gym/CricketGaitTune-v0:
     env_kwargs: {rise: [0.6, 1.0], domain_randomization: true}
     eval_freq: 1000
     n_eval_episodes: 3
     save_freq: 1000
+    checkpoint_every_s: 300
   cricket_gym/CricketModeSwitch-v0:
     eval_freq: 2000
     n_eval_episodes: 3
     save_freq: 2000
+    checkpoint_every_s: 300
