@@ -434,6 +434,31 @@ impl IkMiss {
     }
 }
 
+impl LegKinematics {
+    /// Body-frame Jacobian `d p / d θ` (3×4) of a point `point_body` fixed to the track
+    /// (link 4, which carries D-H frame 4), at joint angles `q`: column `i` is
+    /// `z_i × (p − o_i)`, with `z_i` and `o_i` the z axis and origin of frame `F_i`, the axis
+    /// of joint `i + 1`. A force `f` (body frame) on the track at that point loads the joints
+    /// with the generalised force `Jᵀ f`.
+    pub fn point_jacobian(
+        &self,
+        q: &[f64; 4],
+        point_body: &Vector3<f64>,
+    ) -> nalgebra::Matrix3x4<f64> {
+        let mut j = nalgebra::Matrix3x4::zeros();
+        for (i, frame) in self.frames(q).iter().take(4).enumerate() {
+            let axis = frame.rotation * Vector3::z();
+            j.set_column(i, &axis.cross(&(point_body - frame.translation.vector)));
+        }
+        j
+    }
+
+    /// [`LegKinematics::point_jacobian`] of the track tip (origin of F4).
+    pub fn tip_jacobian(&self, q: &[f64; 4]) -> nalgebra::Matrix3x4<f64> {
+        self.point_jacobian(q, &self.tip_body(q))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
