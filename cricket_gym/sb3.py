@@ -18,7 +18,7 @@ import numpy.typing as npt
 from gymnasium.utils import EzPickle
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from .envs._base import CricketEnv, make_core, render_frame, spaces_of
+from .envs._base import CricketEnv, core_seed, make_core, render_frame, spaces_of
 from .vector import batch_actions
 
 
@@ -63,7 +63,7 @@ class CricketVecEnv(VecEnv, EzPickle):
     def reset(self) -> npt.NDArray[np.float32]:
         """Reset every environment, with the seeds of the last ``seed()`` call if any."""
         seeds = [
-            int(s)
+            core_seed(s)
             if s is not None
             else (-1 if self._seeded else int(self._rng.integers(0, 2**63 - 1)))
             for s in self._seeds

@@ -21,13 +21,13 @@ from gymnasium.vector.utils import batch_space
 
 from ._core import InvalidInputError
 from .envs import CricketGaitTuneEnv, CricketModeSwitchEnv, CricketStairsEnv
-from .envs._base import CricketEnv, make_core, render_frame, spaces_of
+from .envs._base import CricketEnv, as_array, core_seed, make_core, render_frame, spaces_of
 
 
 def batch_actions(core: Any, actions: Any) -> npt.NDArray[np.float64]:
     """Check a batch of actions and shape it (n, dim) float64 for the core."""
     kind, n = core.action_space
-    a = np.asarray(actions)
+    a = as_array(actions)
     if kind == "discrete":
         if a.shape not in ((core.n_envs,), (core.n_envs, 1)) or not np.issubdtype(
             a.dtype, np.integer
@@ -92,13 +92,13 @@ class CricketVectorEnv(VectorEnv[Any, Any, Any], EzPickle):
         elif seed is None:
             seeds = [int(s) for s in self.np_random.integers(0, 2**63 - 1, size=self.num_envs)]
         elif isinstance(seed, int):
-            seeds = [seed + i for i in range(self.num_envs)]
+            seeds = [core_seed(seed + i) for i in range(self.num_envs)]
         else:
             if len(seed) != self.num_envs:
                 raise InvalidInputError(
                     f"invalid input `seed`: expected {self.num_envs} seeds, got {len(seed)}"
                 )
-            seeds = [s if s is not None else -1 for s in seed]
+            seeds = [core_seed(s) if s is not None else -1 for s in seed]
         self._seeded = True
         infos: dict[str, Any] = {}
         for i, info in enumerate(self._core.reset_into(seeds, self._obs)):

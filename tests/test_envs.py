@@ -687,3 +687,15 @@ def test_vector_envs_pickle_by_their_constructor_arguments(make: str) -> None:
     np.testing.assert_array_equal(a, b)
     venv.close()
     copy.close()
+
+
+def test_a_config_rise_is_kept_when_the_rise_keyword_is_not_given() -> None:
+    """``rise`` overrides the config's ``rise_ht`` only when it is given."""
+    env = gym.make("cricket_gym/CricketStairs-v0", config={"rise_ht": 3.0})
+    _, info = env.reset(seed=0)
+    assert info["rise_ht"] == pytest.approx(3.0)
+    env.close()
+    env = gym.make("cricket_gym/CricketStairs-v0", rise=2.0, config={"rise_ht": 3.0})
+    _, info = env.reset(seed=0)
+    assert info["rise_ht"] == pytest.approx(2.0)
+    env.close()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -39,23 +40,64 @@ def _config_dir(config_dir: str | os.PathLike[str] | None) -> Path:
     return d
 
 
-def _rise(rise: float | tuple[float, float] | list[float]) -> float | list[float]:
+def _is_number(x: object) -> bool:
+    """A real number (Python's or NumPy's), not a bool."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
+def _json_default(o: object) -> object:
+    """NumPy numbers and arrays in keyword arguments and config mappings, as JSON values."""
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"{type(o).__name__} is not a number, string, list or mapping")
+
+
+def _to_json(value: object, what: str) -> str:
+    try:
+        return json.dumps(value, default=_json_default)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise ConfigError(f"{what}: not convertible to JSON: {e}") from e
+
+
+def _rise(rise: object) -> float | list[float]:
     """The ``rise`` keyword as the config's ``rise_ht``; its range (0.2-4.5 h_t for the stairs
     tasks) is checked by the core, which names the field and the reason."""
-    if isinstance(rise, (int, float)) and not isinstance(rise, bool):
-        value = float(rise)
-        if not math.isfinite(value):
-            raise ConfigError(f"rise: must be a finite number of track heights, got {rise}")
-        return value
-    if isinstance(rise, (tuple, list)) and len(rise) == 2:
-        try:
+    try:
+        if _is_number(rise):
+            value = float(rise)  # type: ignore[arg-type]
+            if not math.isfinite(value):
+                raise ConfigError(f"rise: must be a finite number of track heights, got {rise}")
+            return value
+        if isinstance(rise, (tuple, list, np.ndarray)) and len(rise) == 2:
+            if not all(_is_number(v) for v in rise):
+                raise ConfigError(f"rise: expected two numbers (low, high), got {rise!r}")
             lo, hi = (float(v) for v in rise)
-        except (TypeError, ValueError):
-            raise ConfigError(f"rise: expected two numbers (low, high), got {rise!r}") from None
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-            raise ConfigError(f"rise: a (low, high) range needs finite low <= high, got {rise!r}")
-        return [lo, hi]
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise ConfigError(
+                    f"rise: a (low, high) range needs finite low <= high, got {rise!r}"
+                )
+            return [lo, hi]
+    except OverflowError:
+        raise ConfigError(f"rise: must be a finite number of track heights, got {rise!r}") from None
     raise ConfigError(f"rise: expected a number or a (low, high) pair in h_t, got {rise!r}")
+
+
+#: The seeds the core takes: episode seeds are drawn in [0, 2**63 - 1).
+MAX_SEED = 2**63 - 2
+
+
+def core_seed(seed: object) -> int:
+    """A reset seed as the core takes it, or :class:`InvalidInputError`."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral):
+        raise InvalidInputError(f"invalid input `seed`: expected an integer, got {seed!r}")
+    value = int(seed)
+    if not 0 <= value <= MAX_SEED:
+        raise InvalidInputError(
+            f"invalid input `seed`: must be an integer in [0, 2**63 - 1), got {value}"
+        )
+    return value
 
 
 def _overrides(
@@ -66,13 +108,22 @@ def _overrides(
         return None
     if isinstance(config, Mapping):
         try:
-            return "the config mapping", json.dumps(dict(config))
+            return "the config mapping", _to_json(dict(config), "config")
         except TypeError as e:
-            raise ConfigError(f"config: not convertible to JSON: {e}") from e
+            raise ConfigError(f"config: not a mapping of config keys: {e}") from e
     path = Path(config)
     if not path.is_file():
         raise ConfigError(f"config: {path} is not a file (expected a YAML file or a mapping)")
     return str(path), path.read_text()
+
+
+def as_array(action: Any) -> npt.NDArray[Any]:
+    """``np.asarray(action)``, or :class:`InvalidInputError` for what is not an array (a
+    ragged list, a string)."""
+    try:
+        return np.asarray(action)
+    except (ValueError, TypeError) as e:
+        raise InvalidInputError(f"invalid input `action`: not an array of numbers: {e}") from None
 
 
 def render_frame(core: Any, index: int, title: str) -> Any:
@@ -91,6 +142,10 @@ def render_frame(core: Any, index: int, title: str) -> Any:
     )
 
 
+#: The most environments one vector environment holds (the core's limit).
+MAX_ENVS = 256
+
+
 def make_core(
     env_cls: type[CricketEnv],
     n_envs: int,
@@ -103,16 +158,23 @@ def make_core(
     arguments (rendering arguments are the caller's)."""
     for k in ("render_mode", "width", "height"):
         kwargs.pop(k, None)
-    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
-        raise ConfigError(f"num_envs: must be an integer >= 1, got {n_envs!r}")
+    if (
+        isinstance(n_envs, (bool, np.bool_))
+        or not isinstance(n_envs, numbers.Integral)
+        or not 1 <= n_envs <= MAX_ENVS
+    ):
+        raise ConfigError(f"num_envs: must be an integer >= 1 and <= {MAX_ENVS}, got {n_envs!r}")
     if max_episode_steps is not None and (
-        isinstance(max_episode_steps, bool)
-        or not isinstance(max_episode_steps, int)
-        or max_episode_steps < 1
+        isinstance(max_episode_steps, (bool, np.bool_))
+        or not isinstance(max_episode_steps, numbers.Integral)
+        or not 1 <= max_episode_steps < 2**63
     ):
         raise ConfigError(
-            f"max_episode_steps: must be None or an integer >= 1, got {max_episode_steps!r}"
+            "max_episode_steps: must be None or an integer in [1, 2**63), "
+            f"got {max_episode_steps!r}"
         )
+    n_envs = int(n_envs)
+    max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
     sources = env_cls.config_docs(**kwargs)
     return _core.BatchEnv(
         env_cls._task,
@@ -145,7 +207,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
     def __init__(
         self,
         *,
-        rise: float | tuple[float, float] = 1.0,
+        rise: float | tuple[float, float] | None = None,
         tread_m: float | None = None,
         n_steps: int | None = None,
         friction: float | None = None,
@@ -207,7 +269,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
     def config_docs(
         cls,
         *,
-        rise: float | tuple[float, float] = 1.0,
+        rise: float | tuple[float, float] | None = None,
         tread_m: float | None = None,
         n_steps: int | None = None,
         friction: float | None = None,
@@ -217,7 +279,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
     ) -> list[tuple[str, str]]:
         """The YAML/JSON documents merged over ``configs/env/``, in order: ``config``, then
         the keyword arguments, each as (name for error messages, text)."""
-        over: dict[str, Any] = {"rise_ht": _rise(rise)}
+        over: dict[str, Any] = {} if rise is None else {"rise_ht": _rise(rise)}
         for name, value in (("tread_m", tread_m), ("n_steps", n_steps), ("friction", friction)):
             if value is not None:
                 over[name] = value
@@ -236,7 +298,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
             )
         over.update(cls.task_overrides(**task_kwargs))
         docs = [d for d in (_overrides(config),) if d is not None]
-        docs.append(("the keyword arguments", json.dumps(over)))
+        docs.append(("the keyword arguments", _to_json(over, "keyword arguments")))
         return docs
 
     @property
@@ -266,7 +328,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         environment and a vector environment's member run the same episodes)."""
         super().reset(seed=seed)
         if seed is not None:
-            episode_seed = int(seed)
+            episode_seed = core_seed(seed)
         elif not self._seeded:
             episode_seed = int(self.np_random.integers(0, 2**63 - 1))
         else:
@@ -277,14 +339,14 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
 
     def _action_row(self, action: Any) -> npt.NDArray[np.float64]:
         if isinstance(self.action_space, spaces.Discrete):
-            a = np.asarray(action)
+            a = as_array(action)
             if a.shape not in ((), (1,)) or not np.issubdtype(a.dtype, np.integer):
                 raise InvalidInputError(
                     f"invalid input `action`: expected an integer in [0, {self.action_space.n}), "
                     f"got {action!r}"
                 )
             return a.reshape(1, 1).astype(np.float64)
-        a = np.asarray(action)
+        a = as_array(action)
         if not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
             raise InvalidInputError(
                 f"invalid input `action`: expected a float array, got dtype {a.dtype}"

@@ -62,10 +62,11 @@ class CricketStairsEnv(CricketEnv):
     ``config={"log_actuators": True}``.
 
     ## Arguments
-    ``gymnasium.make("cricket_gym/CricketStairs-v0", rise=1.0, tread_m=None, n_steps=None,
+    ``gymnasium.make("cricket_gym/CricketStairs-v0", rise=None, tread_m=None, n_steps=None,
     friction=None, domain_randomization=None, config=None, residual=True,
     residual_scale=None, render_mode=None)``: ``config`` is a YAML file or a mapping overriding
-    ``configs/env/``; None keeps the file's value. ``rise`` is in h_t, 0.2-4.5 (lower steps
+    ``configs/env/``; None keeps the file's value (``rise_ht``: 1 h_t). ``rise`` is in h_t,
+    0.2-4.5 (lower steps
     count as flat ground); ``friction`` at least 0.45 (on less the planted tracks slip out
     from under the gait's stance), with domain randomisation its lowest scaled value too.
     Actions of any integer or float dtype (arrays or lists) are accepted and cast; values

@@ -165,13 +165,26 @@ impl PySimulation {
     /// `seed` draws the course terrain and the initial joint noise. `sim_config` (a mapping
     /// or YAML/JSON text) replaces the construction-time sim config key by key for this and
     /// later episodes; None keeps the config in force.
-    #[pyo3(signature = (seed=0, sim_config=None))]
+    #[pyo3(signature = (seed=None, sim_config=None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        seed: u64,
+        seed: Option<&Bound<'py, PyAny>>,
         sim_config: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        // A seed outside u64 is a typed error naming it, not pyo3's OverflowError.
+        let seed: u64 = match seed {
+            None => 0,
+            Some(s) => s.extract().map_err(|_| {
+                to_py_err(
+                    py,
+                    crate::Error::invalid(
+                        "seed",
+                        format!("must be an integer in [0, 2**64), got {s}"),
+                    ),
+                )
+            })?,
+        };
         let cfg = match sim_config.filter(|o| !o.is_none()) {
             None => None,
             Some(_) => {
