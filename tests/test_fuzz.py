@@ -16,11 +16,11 @@ which each test takes a share. The long profile draws fresh examples, 40 times a
 
 (``CRICKET_FUZZ_SCALE=K`` sets another multiple; ``--hypothesis-seed=N`` repeats a long run.)
 
-Known failures: each has a regression test at the end of this file, marked
-``xfail(strict=True)``, and the properties leave its class of inputs out (the
-``left_out_*`` functions, which name the regression test). When a fix lands, its regression
-test passes, the strict xfail reports it, and both the marker and the exclusion come off.
-The ``left_out_*`` functions also leave out inputs that are valid but too slow to fuzz.
+Every failure these properties found has a regression test at the end of this file, named
+after what it guards. A new failure gets one too, marked ``xfail(strict=True)`` until it is
+fixed, with its class of inputs left out of the property by a ``left_out_*`` function that
+names the test (a fix then shows as a strict XPASS, and both come off). The ``left_out_*``
+functions also leave out inputs that are valid but too slow to fuzz.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, event, given, note, settings
 from hypothesis import strategies as st
+from hypothesis.control import currently_in_test_context
 from hypothesis.extra import numpy as npst
 
 import cricket_gym
@@ -343,49 +344,25 @@ def _numbers_in(value: Any) -> Iterator[float]:
             yield from _numbers_in(v)
 
 
-def _huge_int(value: Any) -> bool:
-    """An integer too big for a float."""
-    return isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 2**1024
-
-
-def left_out_rise(rise: Any) -> str | None:
-    if _huge_int(rise):
-        return "test_a_huge_integer_rise_is_a_config_error"
-    if isinstance(rise, (list, tuple)) and len(rise) == 2 and any(map(_huge_int, rise)):
-        return "test_a_rise_pair_with_a_huge_integer_is_a_config_error"
-    return None
-
-
 def left_out_course(course: Any) -> str | None:
-    """Course specs (rust_env/src/physics/terrain.rs, CourseSpec) that reach a known bug."""
+    """Valid course specs (rust_env/src/physics/terrain.rs, CourseSpec) too slow to fuzz:
+    thousands of features (the validation bounds length_m and min_depth_m, so the count)."""
     if not isinstance(course, dict):
         return None
     get = {k: _number(course.get(k)) for k in COURSE_KEYS}
-    defaults = {"h_t_m": 0.1, "max_height_ht": 4.0, "min_height_ht": 0.0, "length_m": 12.0}
-    defaults |= {"min_gap_m": 1.5, "min_depth_m": 0.4, "stairs_probability": 0.25}
+    defaults = {"length_m": 12.0, "min_gap_m": 1.5, "min_depth_m": 0.4}
     v = {k: get[k] if get[k] is not None else defaults.get(k, 1.0) for k in get}
-    if any(x == math.inf for x in v.values()):
+    if not (0 < v["length_m"] <= 1e3 and 0.01 <= v["min_depth_m"] <= 1e3):
         return None  # refused
-    for key in ("min_height_ht", "max_height_ht"):
-        if v["h_t_m"] > 0 and v[key] >= 0 and v[key] * v["h_t_m"] == math.inf:
-            return "test_course_heights_that_overflow_are_a_config_error"
-    advance = max(v["min_gap_m"], 0.0) + max(v["min_depth_m"], 0.0)
-    advance += 1.2 * min(max(v["stairs_probability"], 0.0), 1.0)
-    if v["length_m"] > 0 and (advance <= 0 or v["length_m"] / advance > 2e3):
-        return "test_a_course_with_an_unbounded_feature_count_is_a_config_error"
+    advance = max(v["min_gap_m"], 0.0) + min(v["min_depth_m"], 1.2)
+    if v["length_m"] / advance > 2e3:
+        return "slow: a course of thousands of features"
     return None
 
 
 def left_out_config(config: Any, env_id: str) -> str | None:
     if not isinstance(config, dict):
         return None
-    for group in ("reward", "efficiency"):
-        if any(abs(v) > 1e100 for v in _numbers_in(config.get(group))):
-            return "test_huge_reward_weights_keep_the_reward_finite"
-    eff = config.get("efficiency")
-    d = _number(eff.get("min_distance_m")) if isinstance(eff, dict) else None
-    if d is not None and 0.0 < d < 1e-100:
-        return "test_huge_reward_weights_keep_the_reward_finite"
     if env_id == GAIT_TUNE:
         loop = _number(config.get("max_loop_s"))
         if loop is not None and loop > 60:
@@ -394,25 +371,7 @@ def left_out_config(config: Any, env_id: str) -> str | None:
 
 
 def left_out_kwargs(env_id: str, kwargs: dict[str, Any]) -> str | None:
-    if "rise" in kwargs:
-        reason = left_out_rise(kwargs["rise"])
-        if reason:
-            return reason
     return left_out_config(kwargs.get("config"), env_id)
-
-
-def left_out_vector_size(num_envs: int, max_episode_steps: int | None) -> str | None:
-    if num_envs >= 2**64 or (max_episode_steps or 0) >= 2**64:
-        return "test_vector_env_sizes_beyond_64_bits_are_config_errors"
-    return None
-
-
-def left_out_action(action: Any) -> str | None:
-    try:
-        np.asarray(action)
-    except ValueError:
-        return "test_a_ragged_action_is_an_invalid_input_error"
-    return None
 
 
 def left_out(reason: str | None) -> None:
@@ -434,8 +393,9 @@ def typed_or_none(call: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[
     try:
         return call(*args, **kwargs), None
     except TYPED as e:
-        note(f"refused: {type(e).__name__}: {e}")
-        event(f"refused: {type(e).__name__}")
+        if currently_in_test_context():  # the regression tests call this outside Hypothesis
+            note(f"refused: {type(e).__name__}: {e}")
+            event(f"refused: {type(e).__name__}")
         return None, e
 
 
@@ -488,7 +448,19 @@ def steps_for(env: gym.Env[Any, Any], env_id: str) -> int:
     return 4
 
 
+def seed_refused(reset: Callable[[], Any], seed: int, largest: int) -> bool:
+    """A seed outside [0, largest] is refused with InvalidInputError naming it (then True);
+    any other seed resets (then False)."""
+    if 0 <= seed <= largest:
+        return False
+    with pytest.raises(InvalidInputError, match="seed"):
+        reset()
+    return True
+
+
 def run_episode(env: gym.Env[Any, Any], env_id: str, seed: int) -> None:
+    if seed_refused(lambda: env.reset(seed=seed), seed, 2**63 - 1):
+        return
     obs, info = env.reset(seed=seed)
     check_obs(env, obs)
     assert isinstance(info, dict)
@@ -502,19 +474,13 @@ def reset_seeds() -> st.SearchStrategy[int]:
     return st.one_of(st.integers(0, 2**63 - 1), st.integers(0, 2**64 + 5))
 
 
-def left_out_seed(seed: int, n_envs: int = 1) -> str | None:
-    if seed + n_envs - 1 >= 2**63:
-        return "test_a_reset_seed_of_2_63_or_more_is_not_an_overflow_error"
-    return None
-
-
 @given(data=st.data(), env_id=st.sampled_from(ENV_IDS), seed=reset_seeds())
 @budget(1.0)
 def test_keyword_arguments_are_refused_by_typed_errors_or_make_finite_episodes(
     data: st.DataObject, env_id: str, seed: int
 ) -> None:
     kwargs = data.draw(env_kwargs(env_id), label="kwargs")
-    left_out(left_out_kwargs(env_id, kwargs) or left_out_seed(seed))
+    left_out(left_out_kwargs(env_id, kwargs))
     env, _ = typed_or_none(gym.make, env_id, **kwargs)
     if env is None:
         return
@@ -571,7 +537,6 @@ def test_keyword_arguments_in_their_documented_ranges_are_accepted(
 def test_vector_env_sizes_are_refused_by_typed_errors_or_work(
     num_envs: int, max_episode_steps: int | None
 ) -> None:
-    left_out(left_out_vector_size(num_envs, max_episode_steps))
     env, _ = typed_or_none(
         gym.make_vec, STAIRS, num_envs=num_envs, max_episode_steps=max_episode_steps
     )
@@ -671,7 +636,10 @@ def array_likes(draw: st.DrawFn, n: int) -> Any:
 
 def well_formed_box(a: Any, n: int) -> bool:
     """Whether an environment must accept the Box action ``a`` of ``n`` numbers."""
-    arr = np.asarray(a)
+    try:
+        arr = np.asarray(a)
+    except (ValueError, TypeError):  # ragged: not an array
+        return False
     return (
         arr.shape == (n,)
         and (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer))
@@ -705,7 +673,10 @@ def discrete_actions() -> st.SearchStrategy[Any]:
 
 
 def well_formed_discrete(a: Any) -> bool:
-    arr = np.asarray(a)
+    try:
+        arr = np.asarray(a)
+    except (ValueError, TypeError):  # ragged: not an array
+        return False
     return (
         arr.shape in ((), (1,))
         and np.issubdtype(arr.dtype, np.integer)
@@ -736,7 +707,6 @@ def test_actions_are_refused_by_typed_errors_or_give_finite_steps(
             action = data.draw(finite_arrays(env.action_space.shape), label="action")
         else:
             action = data.draw(array_likes(env.action_space.shape[0]), label="action")
-        left_out(left_out_action(action))
         if env_id == MODE_SWITCH:
             must_work = well_formed_discrete(action)
         else:
@@ -752,9 +722,10 @@ def test_actions_are_refused_by_typed_errors_or_give_finite_steps(
 def test_vector_env_actions_are_refused_by_typed_errors_or_give_finite_steps(
     env_id: str, seed: int, data: st.DataObject
 ) -> None:
-    left_out(left_out_seed(seed, n_envs=2))
     env = gym.make_vec(env_id, num_envs=2)
     try:
+        if seed_refused(lambda: env.reset(seed=seed), seed, 2**63 - 2):  # seeds seed, seed + 1
+            return
         obs, _ = env.reset(seed=seed)
         assert np.all(np.isfinite(obs))
         for _ in range(2):
@@ -773,7 +744,6 @@ def test_vector_env_actions_are_refused_by_typed_errors_or_give_finite_steps(
                 action = data.draw(array_likes(20), label="action")
                 if data.draw(st.booleans(), label="as a batch") and isinstance(action, np.ndarray):
                     action = np.resize(action, (2, 20))
-            left_out(left_out_action(action))
             out, _ = typed_or_none(env.step, action)
             if out is not None:
                 obs, rew, *_ = out
@@ -813,7 +783,6 @@ def test_sb3_vec_env_actions_are_refused_by_typed_errors_or_give_finite_steps(
                 action = data.draw(
                     st.one_of(finite_arrays((n_envs, 20)), array_likes(20)), label="actions"
                 )
-            left_out(left_out_action(action))
             out, _ = typed_or_none(venv.step, action)
             if out is not None:
                 obs, rew, dones, infos = out
@@ -905,31 +874,10 @@ def left_out_sim_config(cfg: Any) -> str | None:
             return None
     if not isinstance(cfg, dict):
         return None
-    mass = _number(cfg.get("mass_scale"))
-    if mass is not None and 0 < mass < math.inf and not 1e-30 < mass < 1e30:
-        return "test_extreme_mass_scales_keep_the_state_finite"
-    start = cfg.get("start_xy_m")
-    far = [v for v in _numbers_in(start) if 3e38 < abs(v) < math.inf]
-    if isinstance(start, (list, tuple)) and far:
-        return "test_a_start_beyond_float32_range_is_a_config_error"
-    gravity = _number(cfg.get("gravity_m_s2"))
-    if gravity is not None and 1e15 < gravity < math.inf:
-        return "test_a_diverging_track_state_ends_the_episode"
-    for key in ("pgs_iterations", "stabilization_iterations"):
-        count = _number(cfg.get(key))
-        if count is not None and count > 100:
-            return "test_solver_iteration_counts_are_range_checked"
     substeps, model = _number(cfg.get("substeps")), cfg.get("joint_model")
     if substeps is not None and substeps > 100 and model == "multibody":
         return "slow: hundreds of multibody substeps a step"
     terrain = cfg.get("terrain")
-    if isinstance(terrain, dict) and terrain.get("kind") == "stairs":
-        n = _number(terrain.get("n_steps"))
-        if n is not None and n > 1000:
-            return "test_stairs_with_an_unbounded_step_count_are_a_config_error"
-        extent = [_number(terrain.get(k)) for k in ("tread_m", "landing_m")]
-        if any(x is not None and 1e6 < x < math.inf for x in extent):
-            return "test_huge_terrain_boxes_are_refused_or_simulated"
     if isinstance(terrain, dict) and terrain.get("kind") == "course":
         return left_out_course(terrain.get("spec", {}))
     return None
@@ -944,18 +892,13 @@ def simulation_seeds() -> st.SearchStrategy[int]:
     return st.one_of(st.integers(0, 2**64 - 1), st.integers(-(2**64), 2**65))
 
 
-def left_out_simulation_seed(seed: int) -> str | None:
-    if not 0 <= seed < 2**64:
-        return "test_a_simulation_seed_outside_u64_is_an_invalid_input_error"
-    return None
-
-
 @given(seed=simulation_seeds(), data=st.data())
 @budget(1.5)
 def test_simulation_step_inputs_are_refused_by_typed_errors_or_give_finite_states(
     sim: cricket_gym.Simulation, seed: int, data: st.DataObject
 ) -> None:
-    left_out(left_out_simulation_seed(seed))
+    if seed_refused(lambda: sim.reset(seed), seed, 2**64 - 1):
+        return
     state = sim.reset(seed)
     check_state(state)
     for _ in range(3):
@@ -1032,11 +975,6 @@ def test_the_regression_tests_isolation_runs_code() -> None:
     assert run_isolated("print(6 * 7)") == "42"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="num_envs and max_episode_steps are checked to be integers >= 1 but reach the core "
-    "as 64-bit integers: OverflowError from 2**64 on",
-)
 @pytest.mark.parametrize(
     ("make", "kwargs"),
     [
@@ -1057,26 +995,17 @@ def test_vector_env_sizes_beyond_64_bits_are_config_errors(
             gym.make_vec(STAIRS, **kwargs)
 
 
-@pytest.mark.xfail(strict=True, reason="float() of a huge integer rise raises OverflowError")
 def test_a_huge_integer_rise_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="rise"):
         gym.make(STAIRS, rise=10**400)
 
 
-@pytest.mark.xfail(
-    strict=True, reason="float() of an entry raises OverflowError, which is not caught"
-)
 @pytest.mark.parametrize("rise", [(1.0, 10**400), [-(10**400), 1.0]])
 def test_a_rise_pair_with_a_huge_integer_is_a_config_error(rise: Any) -> None:
     with pytest.raises(ConfigError, match="rise"):
         gym.make(STAIRS, rise=rise)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="json.dumps of the keyword arguments raises TypeError on NumPy numbers, and rise "
-    "refuses a NumPy float32 as not a number",
-)
 @pytest.mark.parametrize(
     ("env_id", "kwargs"),
     [
@@ -1097,9 +1026,6 @@ def test_numpy_numbers_in_keyword_arguments_are_accepted(
     env.close()
 
 
-@pytest.mark.xfail(
-    strict=True, reason="np.asarray of a ragged list raises NumPy's ValueError unchecked"
-)
 @pytest.mark.parametrize(
     ("env_id", "action"),
     [(STAIRS, [0.0, [1.0, 2.0]]), (MODE_SWITCH, [0, [1]]), ("vector", [[0.0] * 20, [0.0]])],
@@ -1114,9 +1040,6 @@ def test_a_ragged_action_is_an_invalid_input_error(env_id: str, action: Any) -> 
         env.close()
 
 
-@pytest.mark.xfail(
-    strict=True, reason="the seed reaches the core as an i64: OverflowError from 2**63 on"
-)
 @pytest.mark.parametrize(("num_envs", "seed"), [(None, 2**63), (None, 2**64 - 1), (2, 2**63 - 1)])
 def test_a_reset_seed_of_2_63_or_more_is_not_an_overflow_error(
     num_envs: int | None, seed: int
@@ -1129,9 +1052,6 @@ def test_a_reset_seed_of_2_63_or_more_is_not_an_overflow_error(
         env.close()
 
 
-@pytest.mark.xfail(
-    strict=True, reason="Simulation.reset takes a u64 seed: OverflowError outside [0, 2**64)"
-)
 @pytest.mark.parametrize("seed", [-1, 2**64])
 def test_a_simulation_seed_outside_u64_is_an_invalid_input_error(
     sim: cricket_gym.Simulation, seed: int
@@ -1140,11 +1060,6 @@ def test_a_simulation_seed_outside_u64_is_an_invalid_input_error(
         sim.reset(seed)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="reward weights are only checked to be finite and >= 0: their products overflow "
-    "the reward to infinity",
-)
 @pytest.mark.parametrize(
     ("env_id", "config"),
     [
@@ -1168,11 +1083,6 @@ def test_huge_reward_weights_keep_the_reward_finite(env_id: str, config: dict[st
         env.close()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="CourseSpec::validate does not bound h_t_m x the heights: an infinite height "
-    "panics in rand's random_range (CricketGymError)",
-)
 @pytest.mark.parametrize("where", ["environment", "simulation"])
 def test_course_heights_that_overflow_are_a_config_error(where: str) -> None:
     with pytest.raises(ConfigError, match="h_t_m|height"):
@@ -1184,11 +1094,6 @@ def test_course_heights_that_overflow_are_a_config_error(where: str) -> None:
             )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the course's feature count is unbounded: the generator loops and exhausts memory "
-    "(the process aborts)",
-)
 @pytest.mark.parametrize(
     "spec",
     [
@@ -1213,11 +1118,6 @@ def test_a_course_with_an_unbounded_feature_count_is_a_config_error(spec: dict[s
     assert run_isolated(code) == "refused"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="StairsSpec::validate does not bound n_steps: 2**64-1 panics (capacity overflow), "
-    "10**14 aborts the process (allocation failure)",
-)
 @pytest.mark.parametrize("n_steps", [2**64 - 1, 10**14])
 def test_stairs_with_an_unbounded_step_count_are_a_config_error(n_steps: int) -> None:
     code = f"""
@@ -1230,22 +1130,12 @@ def test_stairs_with_an_unbounded_step_count_are_a_config_error(n_steps: int) ->
     assert run_isolated(code) == "refused"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="pgs_iterations and stabilization_iterations are unbounded: a huge count hangs "
-    "the first step",
-)
 @pytest.mark.parametrize("key", ["pgs_iterations", "stabilization_iterations"])
 def test_solver_iteration_counts_are_range_checked(key: str) -> None:
     with pytest.raises(ConfigError, match=key):
         cricket_gym.Simulation(sim_config={key: 10**9})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="mass_scale is only checked to be > 0: beyond float32's range the masses are 0 or "
-    "inf and the state's com is NaN, with no termination",
-)
 @pytest.mark.parametrize("mass_scale", [1e100, 1e-45])
 def test_extreme_mass_scales_keep_the_state_finite(mass_scale: float) -> None:
     sim, _ = typed_or_none(cricket_gym.Simulation, sim_config={"mass_scale": mass_scale})
@@ -1256,22 +1146,12 @@ def test_extreme_mass_scales_keep_the_state_finite(mass_scale: float) -> None:
     check_state(sim.step(state["q_target"], np.zeros(4)))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="start_xy_m is only checked to be finite: beyond float32's range the reset state's "
-    "body_pos is inf",
-)
 def test_a_start_beyond_float32_range_is_a_config_error() -> None:
     sim, _ = typed_or_none(cricket_gym.Simulation, sim_config={"start_xy_m": [1e39, 0.0]})
     if sim is not None:
         check_state(sim.reset(0))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a huge terrain box (stairs tread_m or landing_m 1e20) panics in parry3d's EPA "
-    "(index out of bounds) while the world is built: CricketGymError",
-)
 @pytest.mark.parametrize("key", ["tread_m", "landing_m"])
 def test_huge_terrain_boxes_are_refused_or_simulated(key: str) -> None:
     terrain = {"kind": "stairs", key: 1e20}
@@ -1282,11 +1162,6 @@ def test_huge_terrain_boxes_are_refused_or_simulated(key: str) -> None:
         check_state(sim.step(state["q_target"], np.zeros(4)))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the blow-up detector watches the rigid bodies only: belt speeds, torques and loads "
-    "that become NaN or infinite end nothing (huge gravity, a light belt)",
-)
 @pytest.mark.parametrize("cause", ["gravity_m_s2", "belt_mass_kg"])
 def test_a_diverging_track_state_ends_the_episode(cause: str, tmp_path: Path) -> None:
     robot = cricket_gym.CONFIG_DIR / "robot" / "cricket.yaml"
@@ -1310,27 +1185,14 @@ def test_a_diverging_track_state_ends_the_episode(cause: str, tmp_path: Path) ->
 
 
 def test_left_out_classes_name_existing_regression_tests() -> None:
-    names = set(globals())
-    reasons = [
-        left_out_rise(10**400),
-        left_out_rise((1.0, 10**400)),
-        left_out_vector_size(2**64, None),
-        left_out_course({"h_t_m": 1e308}),
-        left_out_course({"length_m": 1e308}),
-        left_out_config({"reward": {"stability": 1e300}}, STAIRS),
-        left_out_action([0, [1]]),
-        left_out_seed(2**63),
-        left_out_simulation_seed(-1),
-        left_out_sim_config({"mass_scale": 1e100}),
-        left_out_sim_config({"start_xy_m": [1e39, 0]}),
-        left_out_sim_config({"pgs_iterations": 10**9}),
-        left_out_sim_config({"terrain": {"kind": "stairs", "n_steps": 10**6}}),
-        left_out_sim_config({"terrain": {"kind": "stairs", "tread_m": 1e20}}),
-        left_out_sim_config({"gravity_m_s2": 1e25}),
+    slow = [
+        left_out_course({"length_m": 1e3, "min_gap_m": 0.0, "min_depth_m": 0.01}),
+        left_out_sim_config({"substeps": 500, "joint_model": "multibody"}),
     ]
-    for reason in reasons:
-        assert reason in names, reason
-    # Valid inputs are not left out.
-    assert left_out_rise(1.0) is None and left_out_rise(("a", 1.0)) is None
+    for reason in slow:
+        assert reason is not None and reason.startswith("slow: "), reason
+    # Valid inputs are not left out, nor the invalid ones the core now refuses.
     assert left_out_course({}) is None and left_out_sim_config({}) is None
+    assert left_out_course({"length_m": 1e308}) is None
+    assert left_out_sim_config({"mass_scale": 1e100}) is None
     assert CricketGymError not in TYPED

@@ -84,8 +84,8 @@ def _rise(rise: object) -> float | list[float]:
     raise ConfigError(f"rise: expected a number or a (low, high) pair in h_t, got {rise!r}")
 
 
-#: The seeds the core takes: episode seeds are drawn in [0, 2**63 - 1).
-MAX_SEED = 2**63 - 2
+#: The largest seed the core takes (its seeds are i64; -1 means the next of a stream).
+MAX_SEED = 2**63 - 1
 
 
 def core_seed(seed: object) -> int:
@@ -95,7 +95,7 @@ def core_seed(seed: object) -> int:
     value = int(seed)
     if not 0 <= value <= MAX_SEED:
         raise InvalidInputError(
-            f"invalid input `seed`: must be an integer in [0, 2**63 - 1), got {value}"
+            f"invalid input `seed`: must be an integer in [0, 2**63), got {value}"
         )
     return value
 

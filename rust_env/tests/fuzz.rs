@@ -19,7 +19,8 @@
 //! Known failures: each has an `#[ignore]`d regression test at the end of this file
 //! (`cargo test --test fuzz -- --ignored` runs them; they fail until fixed), and the
 //! properties leave its class of inputs out (the `left_out_*` functions, which name the
-//! regression test). They also leave out valid inputs too slow to fuzz.
+//! regression test). They also leave out valid inputs too slow to fuzz. The regression tests
+//! at the end pin the failures found so far, all fixed.
 mod common;
 
 use std::cell::RefCell;
@@ -310,68 +311,30 @@ fn check_out(out: &StepOut, obs_dim: usize) -> Result<(), TestCaseError> {
 // regression test at the end of the file) and valid inputs too slow to fuzz.
 // ---------------------------------------------------------------------------------------
 
+/// Valid courses too slow to fuzz: thousands of features (the validation bounds the count).
 fn left_out_course(c: &CourseSpec) -> Option<&'static str> {
-    if (c.min_height_ht * c.h_t_m).is_infinite() || (c.max_height_ht * c.h_t_m).is_infinite() {
-        return Some("course_heights_that_overflow_are_a_config_error");
+    if c.validate().is_err() {
+        return None;
     }
-    let advance =
-        c.min_gap_m.max(0.0) + c.min_depth_m.max(0.0) + 1.2 * c.stairs_probability.clamp(0.0, 1.0);
-    let features = c.length_m / advance;
-    if advance.is_finite() && c.length_m.is_finite() && (features.is_nan() || features > 2e3) {
-        return Some("a_course_with_an_unbounded_feature_count_is_a_config_error");
+    let advance = c.min_gap_m + c.min_depth_m.min(1.2);
+    if c.length_m / advance > 2e3 {
+        return Some("slow: a course of thousands of features");
     }
     None
 }
 
 fn left_out_sim(c: &SimConfig) -> Option<&'static str> {
-    if !(1e-30..=1e30).contains(&c.mass_scale) {
-        return Some("extreme_mass_scales_keep_the_state_finite");
-    }
-    if c.start_xy_m.iter().any(|v| v.abs() > 3e38) {
-        return Some("a_start_beyond_f32_range_is_a_config_error");
-    }
-    if c.pgs_iterations > 100 || c.stabilization_iterations > 100 {
-        return Some("solver_iteration_counts_are_range_checked");
-    }
-    if c.gravity_m_s2 > 1e15 {
-        return Some("a_diverging_track_state_ends_the_episode");
-    }
     if c.substeps > 100 && c.joint_model == JointModel::Multibody {
         return Some("slow: hundreds of multibody substeps a step");
     }
     match &c.terrain {
-        TerrainKind::Stairs(s) if s.n_steps > 1000 => {
-            Some("stairs_with_an_unbounded_step_count_are_a_config_error")
-        }
-        TerrainKind::Stairs(s) if s.tread_m > 1e6 || s.landing_m > 1e6 => {
-            Some("huge_terrain_boxes_are_refused_or_simulated")
-        }
         TerrainKind::Course { spec, .. } => left_out_course(spec),
         _ => None,
     }
 }
 
-/// Environment overrides (before they are parsed) that reach a known failure.
+/// Environment overrides (before they are parsed) too slow to fuzz.
 fn left_out_overrides(task: Task, over: &Value) -> Option<&'static str> {
-    for group in ["reward", "efficiency"] {
-        let huge = over
-            .get(group)
-            .and_then(Value::as_mapping)
-            .is_some_and(|m| {
-                m.values()
-                    .filter_map(Value::as_f64)
-                    .any(|v| v.abs() > 1e100)
-            });
-        if huge {
-            return Some("huge_reward_weights_keep_the_reward_finite");
-        }
-    }
-    let min_d = over
-        .get("efficiency")
-        .and_then(|e| get_f64(e, "min_distance_m"));
-    if min_d.is_some_and(|d| d > 0.0 && d < 1e-100) {
-        return Some("huge_reward_weights_keep_the_reward_finite");
-    }
     if task == Task::GaitTune && get_f64(over, "max_loop_s").is_some_and(|v| v > 60.0) {
         return Some("slow: a movement loop may run for max_loop_s");
     }
@@ -721,25 +684,6 @@ fn apply(robot: &mut Value, path: &[Value], m: &Mutation) {
     }
 }
 
-/// Robot configs known to break the simulation (their fields are only checked to be > 0 or
-/// >= 0).
-fn left_out_robot(r: &RobotConfig, dt_s: f64) -> Option<&'static str> {
-    let diverges = r.tracks.values().any(|t| {
-        t.belt_mass_kg < 0.01
-            || t.viscous_n_s_per_m * dt_s / t.belt_mass_kg > 1.0
-            || t.rolling_resistance > 100.0
-            || t.pulley_radius_m < 1e-3
-    });
-    if diverges {
-        return Some("a_diverging_track_state_ends_the_episode");
-    }
-    let posture = r.initial_posture();
-    if posture.iter().any(|q| q.is_nan() || q.abs() > 1e6) {
-        return Some("an_initial_posture_beyond_f32_range_is_a_config_error");
-    }
-    None
-}
-
 #[test]
 fn perturbed_robot_configs_are_refused_with_errors_or_give_finite_states() {
     let base = serde_yaml::to_value(robot_config()).unwrap();
@@ -758,9 +702,6 @@ fn perturbed_robot_configs_are_refused_with_errors_or_give_finite_states() {
             Ok(r) => r,
             Err(e) => return typed(&e),
         };
-        if let Some(why) = left_out_robot(&robot, sim_config().dt_s) {
-            return Err(TestCaseError::reject(why));
-        }
         match Simulation::new(robot, sim_config()) {
             Ok(mut sim) => {
                 check_state(
@@ -1024,7 +965,6 @@ fn assert_config_error(r: Result<(), String>, field: &str) {
 }
 
 #[test]
-#[ignore = "CourseSpec::validate does not bound h_t_m x the heights: an infinite height panics in rand's random_range"]
 fn course_heights_that_overflow_are_a_config_error() {
     let r = std::panic::catch_unwind(|| {
         sim_from_yaml("terrain: {kind: course, spec: {h_t_m: 1.0e308}}")
@@ -1044,7 +984,7 @@ fn in_a_limited_child(name: &str) -> bool {
         return true;
     }
     let exe = std::env::current_exe().unwrap();
-    let script = format!("ulimit -v 2097152; exec timeout 120 \"$0\" --exact {name} --ignored");
+    let script = format!("ulimit -v 2097152; exec timeout 120 \"$0\" --exact {name}");
     let out = std::process::Command::new("sh")
         .args(["-c", &script])
         .arg(exe)
@@ -1058,7 +998,6 @@ fn in_a_limited_child(name: &str) -> bool {
 }
 
 #[test]
-#[ignore = "the course's feature count is unbounded: the generator loops until memory runs out and the process aborts"]
 fn a_course_with_an_unbounded_feature_count_is_a_config_error() {
     if !in_a_limited_child("a_course_with_an_unbounded_feature_count_is_a_config_error") {
         return;
@@ -1073,7 +1012,6 @@ fn a_course_with_an_unbounded_feature_count_is_a_config_error() {
 }
 
 #[test]
-#[ignore = "StairsSpec::validate does not bound n_steps: 2^64-1 panics (capacity overflow), 10^14 aborts the process"]
 fn stairs_with_an_unbounded_step_count_are_a_config_error() {
     let r = std::panic::catch_unwind(|| {
         sim_from_yaml("terrain: {kind: stairs, n_steps: 18446744073709551615}")
@@ -1082,7 +1020,6 @@ fn stairs_with_an_unbounded_step_count_are_a_config_error() {
 }
 
 #[test]
-#[ignore = "pgs_iterations and stabilization_iterations are unbounded: a huge count hangs the first step"]
 fn solver_iteration_counts_are_range_checked() {
     for key in ["pgs_iterations", "stabilization_iterations"] {
         let r = SimConfig::from_yaml(&format!("{key}: 1000000000"), "regression");
@@ -1091,7 +1028,6 @@ fn solver_iteration_counts_are_range_checked() {
 }
 
 #[test]
-#[ignore = "mass_scale is only checked to be > 0: beyond f32's range the masses are 0 or inf and the state's com is NaN, with no termination"]
 fn extreme_mass_scales_keep_the_state_finite() {
     for scale in ["1.0e100", "1.0e-45"] {
         let r = sim_from_yaml(&format!("mass_scale: {scale}"));
@@ -1105,7 +1041,6 @@ fn extreme_mass_scales_keep_the_state_finite() {
 }
 
 #[test]
-#[ignore = "start_xy_m is only checked to be finite: beyond f32's range the reset state's body_pos is inf"]
 fn a_start_beyond_f32_range_is_a_config_error() {
     let r = sim_from_yaml("start_xy_m: [1.0e39, 0.0]");
     assert!(
@@ -1117,7 +1052,6 @@ fn a_start_beyond_f32_range_is_a_config_error() {
 }
 
 #[test]
-#[ignore = "reward weights are only checked to be finite and >= 0: their products overflow the reward to infinity"]
 fn huge_reward_weights_keep_the_reward_finite() {
     for (task, text) in [
         (Task::Stairs, "{reward: {energy_per_j: 1.0e308}}"),
@@ -1144,7 +1078,6 @@ fn huge_reward_weights_keep_the_reward_finite() {
 }
 
 #[test]
-#[ignore = "a huge terrain box (stairs tread_m or landing_m 1e20) panics in parry3d's EPA (index out of bounds) while the world is built"]
 fn huge_terrain_boxes_are_refused_or_simulated() {
     for text in [
         "terrain: {kind: stairs, tread_m: 1.0e20}",
@@ -1178,7 +1111,6 @@ fn sim_from_robot_yaml(text: &str, sim: SimConfig) -> Result<(), String> {
 }
 
 #[test]
-#[ignore = "the blow-up detector watches the rigid bodies only: a belt state (speed, torque, load) that becomes NaN or infinite ends nothing (light belts, strong drag, tiny pulleys, huge gravity)"]
 fn a_diverging_track_state_ends_the_episode() {
     let track =
         |field: &'static str, v: f64| robot_yaml_with(move |r| r["tracks"]["fl"][field] = num(v));
@@ -1204,7 +1136,6 @@ fn a_diverging_track_state_ends_the_episode() {
 }
 
 #[test]
-#[ignore = "posture_sign is not validated and initial_posture_fl only for finiteness: a NaN sign or a posture beyond f32's range gives a NaN reset state"]
 fn an_initial_posture_beyond_f32_range_is_a_config_error() {
     for text in [
         robot_yaml_with(|r| r["posture_sign"]["fl"][1] = num(f64::NAN)),
@@ -1222,80 +1153,40 @@ fn an_initial_posture_beyond_f32_range_is_a_config_error() {
 }
 
 #[test]
-fn left_out_classes_name_existing_regression_tests() {
-    let source = include_str!("fuzz.rs");
-    let mut stairs = sim_config();
-    stairs.terrain = TerrainKind::Stairs(cricket_env::physics::terrain::StairsSpec {
-        n_steps: 5000,
-        ..Default::default()
-    });
+fn only_slow_inputs_are_left_out() {
     let course = |spec: CourseSpec| {
         let mut c = sim_config();
         c.terrain = TerrainKind::Course { spec, seed: 0 };
         c
     };
-    let reasons = [
+    let slow = [
         left_out_sim(&SimConfig {
-            mass_scale: 1e100,
+            substeps: 500,
+            joint_model: JointModel::Multibody,
             ..sim_config()
         }),
-        left_out_sim(&SimConfig {
-            start_xy_m: [1e39, 0.0],
-            ..sim_config()
-        }),
-        left_out_sim(&SimConfig {
-            pgs_iterations: 1000,
-            ..sim_config()
-        }),
-        left_out_sim(&stairs),
         left_out_sim(&course(CourseSpec {
-            h_t_m: 1e308,
+            length_m: 1000.0,
+            min_gap_m: 0.0,
+            min_depth_m: 0.01,
             ..Default::default()
         })),
+        left_out_overrides(
+            Task::GaitTune,
+            &serde_yaml::from_str("{max_loop_s: 100}").unwrap(),
+        ),
+    ];
+    for r in slow {
+        assert!(r.expect("left out").starts_with("slow: "), "{r:?}");
+    }
+    // Invalid courses reach the property (it checks they are refused).
+    assert_eq!(
         left_out_sim(&course(CourseSpec {
             length_m: 1e308,
             ..Default::default()
         })),
-        left_out_overrides(
-            Task::Stairs,
-            &serde_yaml::from_str("{reward: {stability: 1.0e300}}").unwrap(),
-        ),
-        left_out_sim(&SimConfig {
-            gravity_m_s2: 1e25,
-            ..sim_config()
-        }),
-        left_out_sim(&{
-            let mut c = sim_config();
-            c.terrain = TerrainKind::Stairs(cricket_env::physics::terrain::StairsSpec {
-                tread_m: 1e20,
-                ..Default::default()
-            });
-            c
-        }),
-        left_out_robot(
-            &RobotConfig::from_yaml(
-                &robot_yaml_with(|r| r["tracks"]["rr"]["belt_mass_kg"] = num(1e-6)),
-                "t",
-                PathBuf::from(CONFIG_DIR).join("robot"),
-            )
-            .unwrap(),
-            0.005,
-        ),
-        left_out_robot(
-            &RobotConfig::from_yaml(
-                &robot_yaml_with(|r| r["initial_posture_fl"][0] = num(1e300)),
-                "t",
-                PathBuf::from(CONFIG_DIR).join("robot"),
-            )
-            .unwrap(),
-            0.005,
-        ),
-    ];
-    for r in reasons {
-        let name = r.expect("left out");
-        assert!(source.contains(&format!("fn {name}()")), "{name}");
-    }
+        None
+    );
     assert_eq!(left_out_sim(&sim_config()), None);
-    assert_eq!(left_out_robot(&robot_config(), 0.005), None);
     assert_eq!(left_out_overrides(Task::ModeSwitch, &Value::Null), None);
 }

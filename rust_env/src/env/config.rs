@@ -11,7 +11,7 @@ use crate::locomotion::climb::ClimbConfigs;
 use crate::locomotion::mode_switch::WalkingEnergyTable;
 use crate::locomotion::rolling::RollParams;
 use crate::physics::terrain::CourseSpec;
-use crate::yaml::{in_range, non_negative, parse_yaml, positive, read_file};
+use crate::yaml::{in_range, parse_yaml, positive, read_file};
 
 /// The lowest step rise (h_t) a stairs or gait-tuning episode accepts: lower steps count as
 /// flat ground (`ModeSwitchParams::min_rise_m`, 0.02 m = 0.2 h_t of the default robot).
@@ -24,6 +24,29 @@ pub const MIN_STEP_RISE_HT: f64 = 0.2;
 /// the same gait), at 0.42 the gait-tuning climb fails in Phase 3, from 0.44 both climb; 0.45
 /// keeps a small margin.
 pub const MIN_FRICTION: f64 = 0.45;
+
+/// Largest reward weight, bonus or penalty: with it the reward stays far from f64's range
+/// (energies of a step are at most some 1e4 J, energies per metre some 1e10 J/m).
+pub const MAX_REWARD_WEIGHT: f64 = 1e6;
+
+/// Allowed `[low, high]` of `efficiency.min_distance_m` (m).
+pub const MIN_DISTANCE_RANGE_M: (f64, f64) = (1e-6, 1e3);
+
+/// A reward weight: finite and in `[0, MAX_REWARD_WEIGHT]`.
+fn weight(src: &str, field: &str, v: f64) -> Result<()> {
+    if v.is_finite() && (0.0..=MAX_REWARD_WEIGHT).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::config(
+            src,
+            field,
+            format!(
+                "must be in [0, {MAX_REWARD_WEIGHT:e}], got {v}: a larger weight overflows the \
+                 reward to infinity"
+            ),
+        ))
+    }
+}
 
 /// The three tasks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -388,7 +411,7 @@ impl EnvConfig {
             ("reward.fall_penalty", w.fall_penalty),
             ("reward.success_bonus", w.success_bonus),
         ] {
-            non_negative(src, f, v)?;
+            weight(src, f, v)?;
         }
         positive(src, "reward.stability_clip_m", w.stability_clip_m)?;
         let b = &self.gait_bounds;
@@ -415,11 +438,23 @@ impl EnvConfig {
         }
         positive(src, "max_loop_s", self.max_loop_s)?;
         let e = &self.efficiency;
-        non_negative(src, "efficiency.energy_per_m_scale", e.energy_per_m_scale)?;
-        positive(src, "efficiency.min_distance_m", e.min_distance_m)?;
-        non_negative(src, "efficiency.success_bonus", e.success_bonus)?;
-        non_negative(src, "efficiency.failure_penalty", e.failure_penalty)?;
-        non_negative(src, "efficiency.switch_penalty", e.switch_penalty)?;
+        weight(src, "efficiency.energy_per_m_scale", e.energy_per_m_scale)?;
+        if !(e.min_distance_m.is_finite()
+            && (MIN_DISTANCE_RANGE_M.0..=MIN_DISTANCE_RANGE_M.1).contains(&e.min_distance_m))
+        {
+            return Err(Error::config(
+                src,
+                "efficiency.min_distance_m",
+                format!(
+                    "must be in [{}, {}] m, got {}: the energy is divided by at least this \
+                     distance, and a shorter one overflows the reward",
+                    MIN_DISTANCE_RANGE_M.0, MIN_DISTANCE_RANGE_M.1, e.min_distance_m
+                ),
+            ));
+        }
+        weight(src, "efficiency.success_bonus", e.success_bonus)?;
+        weight(src, "efficiency.failure_penalty", e.failure_penalty)?;
+        weight(src, "efficiency.switch_penalty", e.switch_penalty)?;
         self.course.validate().map_err(|e| match e {
             Error::InvalidInput { name, message }
             | Error::Config {

@@ -9,6 +9,32 @@ use crate::error::{Error, Result};
 use crate::physics::terrain::TerrainKind;
 use crate::yaml::{non_negative, parse_yaml, positive, read_file};
 
+/// Largest `pgs_iterations` and `stabilization_iterations` (per physics step).
+pub const MAX_INNER_ITERATIONS: usize = 100;
+
+/// Largest `gravity_m_s2` (m/s²): about 10 g.
+pub const MAX_GRAVITY_M_S2: f64 = 100.0;
+
+/// Allowed `[low, high]` of `mass_scale` and `friction_scale`.
+pub const SCALE_RANGE: (f64, f64) = (0.1, 10.0);
+
+/// Largest `|start_xy_m|` component (m).
+pub const MAX_START_XY_M: f64 = 1e4;
+
+/// `v` must be finite and in `[lo, hi]`; else a config error naming `field`, the range and
+/// `why`.
+fn bounded(src: &str, field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::config(
+            src,
+            field,
+            format!("must be in [{lo}, {hi}] ({why}), got {v}"),
+        ))
+    }
+}
+
 /// Joint model used for the legs inside rapier.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -134,13 +160,47 @@ impl SimConfig {
                 "must be in 1..=100",
             ));
         }
-        non_negative(src, "gravity_m_s2", self.gravity_m_s2)?;
+        for (field, n) in [
+            ("pgs_iterations", self.pgs_iterations),
+            ("stabilization_iterations", self.stabilization_iterations),
+        ] {
+            if n > MAX_INNER_ITERATIONS {
+                return Err(Error::config(
+                    src,
+                    field,
+                    format!(
+                        "must be in 0..={MAX_INNER_ITERATIONS}, got {n}: each iteration runs \
+                         every physics step, so a larger count only slows the step to a halt"
+                    ),
+                ));
+            }
+        }
+        bounded(
+            src,
+            "gravity_m_s2",
+            self.gravity_m_s2,
+            0.0,
+            MAX_GRAVITY_M_S2,
+            "about 10 g; beyond it the contact and belt loads overflow",
+        )?;
         positive(src, "max_linear_speed_m_s", self.max_linear_speed_m_s)?;
         positive(src, "max_angular_speed_rad_s", self.max_angular_speed_rad_s)?;
         positive(src, "max_penetration_m", self.max_penetration_m)?;
         positive(src, "max_joint_separation_m", self.max_joint_separation_m)?;
-        positive(src, "mass_scale", self.mass_scale)?;
-        positive(src, "friction_scale", self.friction_scale)?;
+        for (field, v) in [
+            ("mass_scale", self.mass_scale),
+            ("friction_scale", self.friction_scale),
+        ] {
+            bounded(
+                src,
+                field,
+                v,
+                SCALE_RANGE.0,
+                SCALE_RANGE.1,
+                "a relative scale on the nominal robot; far outside it the masses or \
+                 frictions leave f32's useful range",
+            )?;
+        }
         non_negative(src, "init_joint_noise_rad", self.init_joint_noise_rad)?;
         if self.init_joint_noise_rad > 0.5 {
             return Err(Error::config(
@@ -162,8 +222,20 @@ impl SimConfig {
                 other => other,
             });
         }
-        if self.start_xy_m.iter().any(|v| !v.is_finite()) {
-            return Err(Error::config(src, "start_xy_m", "must be finite"));
+        if self
+            .start_xy_m
+            .iter()
+            .any(|v| !(v.is_finite() && v.abs() <= MAX_START_XY_M))
+        {
+            return Err(Error::config(
+                src,
+                "start_xy_m",
+                format!(
+                    "must be finite with |x|, |y| <= {MAX_START_XY_M} m, got {:?}: the physics \
+                     runs in f32, whose resolution there is already about 1 mm",
+                    self.start_xy_m
+                ),
+            ));
         }
         if self.scan_forward_m.is_empty() || self.scan_lateral_m.is_empty() {
             return Err(Error::config(

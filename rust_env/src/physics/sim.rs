@@ -317,6 +317,8 @@ impl Simulation {
         urdf: Arc<UrdfModel>,
     ) -> Result<Self> {
         validate_urdf(&urdf.robot, &robot_cfg, &urdf.source)?;
+        sim_cfg.validate("sim config")?;
+        check_belt_steps(&robot_cfg, &sim_cfg)?;
         let joint_motors = robot_cfg
             .joint_names()
             .iter()
@@ -470,6 +472,7 @@ impl Simulation {
     pub fn reset(&mut self, seed: u64, config: Option<SimConfig>) -> Result<&State> {
         if let Some(c) = config {
             c.validate("reset(config)")?;
+            check_belt_steps(&self.robot_cfg, &c)?;
             self.sim_cfg = c;
         }
         let terrain_kind = match &self.sim_cfg.terrain {
@@ -1028,6 +1031,25 @@ impl Simulation {
                 });
             }
         }
+        for (i, (belt, f)) in self.belts.iter().zip(&self.track_forces).enumerate() {
+            // The belt speeds are integrated outside rapier: a belt (or the contact loads it
+            // reads back) can diverge while every rigid body is still finite.
+            let finite = belt.speed.is_finite()
+                && belt.torque.is_finite()
+                && f.load_n.is_finite()
+                && f.normal_n.is_finite()
+                && f.friction_n.iter().all(|v| v.is_finite());
+            let name = || format!("{} track belt", self.robot_cfg.legs[i]);
+            if !finite {
+                return Some(Termination::NonFinite { link: name() });
+            }
+            if belt.speed.abs() > cfg.max_linear_speed_m_s {
+                return Some(Termination::RunawayVelocity {
+                    link: name(),
+                    speed: belt.speed.abs(),
+                });
+            }
+        }
         if pen > cfg.max_penetration_m {
             return Some(Termination::DeepPenetration { depth_m: pen });
         }
@@ -1184,6 +1206,32 @@ impl Simulation {
     }
 }
 
+/// Check that each belt's speed, integrated explicitly every physics step, cannot diverge:
+/// its speed loop and its viscous drag each act as a gain `g·dt/m` on the speed error, and
+/// explicit Euler stays bounded only while that is at most 2.
+fn check_belt_steps(robot: &RobotConfig, sim: &SimConfig) -> Result<()> {
+    for leg in &robot.legs {
+        let t = &robot.tracks[leg];
+        let gain = t.speed_kp_n_s_per_m.max(t.viscous_n_s_per_m);
+        let ratio = gain * sim.dt_s / t.belt_mass_kg;
+        if ratio.is_nan() || ratio > 2.0 {
+            return Err(Error::config(
+                &robot.source_name,
+                format!("tracks.{leg}.belt_mass_kg"),
+                format!(
+                    "{} kg is too light for the physics step dt_s {} s: max(speed_kp_n_s_per_m, \
+                     viscous_n_s_per_m) x dt_s / belt_mass_kg is {ratio:.3}, and above 2 the \
+                     belt speed diverges; allowed: belt_mass_kg >= {:.4} kg",
+                    t.belt_mass_kg,
+                    sim.dt_s,
+                    gain * sim.dt_s / 2.0
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Check that the URDF has what the robot config names, with positive masses.
 fn validate_urdf(urdf: &urdf_rs::Robot, cfg: &RobotConfig, path: &str) -> Result<()> {
     let err = |m: String| Error::Urdf {
@@ -1228,4 +1276,54 @@ fn validate_urdf(urdf: &urdf_rs::Robot, cfg: &RobotConfig, path: &str) -> Result
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sim() -> Simulation {
+        Simulation::from_config_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs")).unwrap()
+    }
+
+    #[test]
+    fn a_diverging_belt_ends_the_episode() {
+        let mut s = sim();
+        let q = s.state().q_target;
+        s.belts[1].speed = f64::NAN;
+        let out = s.step(&q, &[0.0; N_TRACKS]).unwrap();
+        let t = out
+            .termination
+            .clone()
+            .expect("a NaN belt speed ends the episode");
+        assert_eq!(t.kind(), "non_finite");
+        assert!(t.to_string().contains("fr track belt"), "{t}");
+
+        s.reset(0, None).unwrap();
+        s.belts[2].speed = 1e3;
+        s.belts[2].command = 1e3;
+        let out = s.step(&q, &[0.0; N_TRACKS]).unwrap();
+        let t = out
+            .termination
+            .clone()
+            .expect("a runaway belt ends the episode");
+        assert_eq!(t.kind(), "runaway_velocity");
+    }
+
+    #[test]
+    fn a_belt_too_light_for_the_physics_step_is_a_config_error() {
+        let mut s = sim();
+        let mut robot = s.robot_config().clone();
+        robot.tracks.get_mut("fl").unwrap().belt_mass_kg = 0.5;
+        let e = Simulation::new(robot, SimConfig::default())
+            .err()
+            .expect("refused");
+        assert!(e.to_string().contains("tracks.fl.belt_mass_kg"), "{e}");
+        // The default belt at the largest physics step still passes.
+        let cfg = SimConfig {
+            dt_s: 0.02,
+            ..SimConfig::default()
+        };
+        s.reset(0, Some(cfg)).unwrap();
+    }
 }

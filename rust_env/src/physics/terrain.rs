@@ -204,18 +204,6 @@ fn check_finite(name: &str, v: f64) -> Result<()> {
     }
 }
 
-fn check_positive(name: &str, v: f64) -> Result<()> {
-    check_finite(name, v)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(
-            name,
-            format!("must be finite and > 0, got {v}"),
-        ))
-    }
-}
-
 fn check_non_negative(name: &str, v: f64) -> Result<()> {
     check_finite(name, v)?;
     if v >= 0.0 {
@@ -226,6 +214,65 @@ fn check_non_negative(name: &str, v: f64) -> Result<()> {
             format!("must be finite and >= 0, got {v}"),
         ))
     }
+}
+
+/// Largest terrain extent (m) of any length, depth, gap or width: far larger boxes break
+/// the f32 collision geometry (parry's EPA panics on a 1e20 m box).
+pub const MAX_EXTENT_M: f64 = 1e3;
+
+/// Largest track height `h_t_m` (m) a terrain accepts (the robot's is 0.1 m).
+pub const MAX_H_T_M: f64 = 1.0;
+
+/// Largest height or rise in track heights (`rise_ht`, `*_height_ht`): 100 h_t.
+pub const MAX_HEIGHT_HT: f64 = 100.0;
+
+/// Most steps of a staircase.
+pub const MAX_STAIRS_STEPS: usize = 100;
+
+/// Shortest `min_depth_m` of a course block (m). With `length_m` at most [`MAX_EXTENT_M`]
+/// a course has at most `MAX_EXTENT_M / MIN_COURSE_DEPTH_M` features.
+pub const MIN_COURSE_DEPTH_M: f64 = 0.01;
+
+/// `v` must be finite, `>= lo` (`> lo` when `open_low`) and `<= hi`; `why` says what the
+/// range is about.
+fn check_range(name: &str, v: f64, lo: f64, hi: f64, open_low: bool, why: &str) -> Result<()> {
+    let low_ok = if open_low { v > lo } else { v >= lo };
+    if v.is_finite() && low_ok && v <= hi {
+        Ok(())
+    } else {
+        let op = if open_low { ">" } else { ">=" };
+        Err(Error::invalid(
+            name,
+            format!("must be finite, {op} {lo} and <= {hi} ({why}), got {v}"),
+        ))
+    }
+}
+
+/// A length in `[0, MAX_EXTENT_M]` m (`open_low`: > 0).
+fn check_extent(name: &str, v: f64, open_low: bool) -> Result<()> {
+    check_range(
+        name,
+        v,
+        0.0,
+        MAX_EXTENT_M,
+        open_low,
+        "metres; larger terrain breaks the f32 collision geometry",
+    )
+}
+
+fn check_h_t(v: f64) -> Result<()> {
+    check_range(
+        "h_t_m",
+        v,
+        0.0,
+        MAX_H_T_M,
+        true,
+        "metres; the robot's track height is 0.1 m",
+    )
+}
+
+fn check_height_ht(name: &str, v: f64, open_low: bool) -> Result<()> {
+    check_range(name, v, 0.0, MAX_HEIGHT_HT, open_low, "track heights h_t")
 }
 
 fn check_min_max(min_name: &str, min: f64, max_name: &str, max: f64) -> Result<()> {
@@ -246,15 +293,21 @@ impl StairsSpec {
     /// [`Error::InvalidInput`] whose `name` is the offending field and whose message
     /// states the allowed range.
     pub fn validate(&self) -> Result<()> {
-        check_non_negative("run_in_m", self.run_in_m)?;
-        if self.n_steps < 1 {
-            return Err(Error::invalid("n_steps", "must be >= 1, got 0"));
+        check_extent("run_in_m", self.run_in_m, false)?;
+        if !(1..=MAX_STAIRS_STEPS).contains(&self.n_steps) {
+            return Err(Error::invalid(
+                "n_steps",
+                format!(
+                    "must be in [1, {MAX_STAIRS_STEPS}] (one terrain box each), got {}",
+                    self.n_steps
+                ),
+            ));
         }
-        check_positive("rise_ht", self.rise_ht)?;
-        check_positive("h_t_m", self.h_t_m)?;
-        check_positive("tread_m", self.tread_m)?;
-        check_positive("width_m", self.width_m)?;
-        check_non_negative("landing_m", self.landing_m)?;
+        check_height_ht("rise_ht", self.rise_ht, true)?;
+        check_h_t(self.h_t_m)?;
+        check_extent("tread_m", self.tread_m, true)?;
+        check_extent("width_m", self.width_m, true)?;
+        check_extent("landing_m", self.landing_m, false)?;
         check_non_negative("friction", self.friction)?;
         Ok(())
     }
@@ -272,30 +325,38 @@ impl CourseSpec {
     /// [`Error::InvalidInput`] whose `name` is the offending field and whose message
     /// states the allowed range.
     pub fn validate(&self) -> Result<()> {
-        check_positive("length_m", self.length_m)?;
-        check_positive("h_t_m", self.h_t_m)?;
-        check_non_negative("min_height_ht", self.min_height_ht)?;
-        check_non_negative("max_height_ht", self.max_height_ht)?;
+        check_extent("length_m", self.length_m, true)?;
+        check_h_t(self.h_t_m)?;
+        check_height_ht("min_height_ht", self.min_height_ht, false)?;
+        check_height_ht("max_height_ht", self.max_height_ht, false)?;
         check_min_max(
             "min_height_ht",
             self.min_height_ht,
             "max_height_ht",
             self.max_height_ht,
         )?;
-        check_non_negative("min_gap_m", self.min_gap_m)?;
-        check_non_negative("max_gap_m", self.max_gap_m)?;
+        check_extent("min_gap_m", self.min_gap_m, false)?;
+        check_extent("max_gap_m", self.max_gap_m, false)?;
         check_min_max("min_gap_m", self.min_gap_m, "max_gap_m", self.max_gap_m)?;
-        check_positive("min_depth_m", self.min_depth_m)?;
-        check_positive("max_depth_m", self.max_depth_m)?;
+        check_range(
+            "min_depth_m",
+            self.min_depth_m,
+            MIN_COURSE_DEPTH_M,
+            MAX_EXTENT_M,
+            false,
+            "metres; a shallower block would let the course hold an unbounded number of \
+             features",
+        )?;
+        check_extent("max_depth_m", self.max_depth_m, true)?;
         check_min_max(
             "min_depth_m",
             self.min_depth_m,
             "max_depth_m",
             self.max_depth_m,
         )?;
-        check_positive("width_m", self.width_m)?;
+        check_extent("width_m", self.width_m, true)?;
         check_non_negative("friction", self.friction)?;
-        check_non_negative("run_in_m", self.run_in_m)?;
+        check_extent("run_in_m", self.run_in_m, false)?;
         if self.run_in_m >= self.length_m {
             return Err(Error::invalid(
                 "run_in_m",

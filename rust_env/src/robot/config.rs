@@ -13,6 +13,35 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::yaml::{non_negative, parse_yaml, positive, read_file};
 
+/// Allowed `[low, high]` of a track's `pulley_radius_m` (m).
+pub const PULLEY_RADIUS_RANGE_M: (f64, f64) = (1e-3, 1.0);
+
+/// Largest `rolling_resistance` (a fraction of the normal load).
+pub const MAX_ROLLING_RESISTANCE: f64 = 1.0;
+
+/// Largest `viscous_n_s_per_m` and `speed_kp_n_s_per_m` (N·s/m at the belt).
+pub const MAX_BELT_GAIN_N_S_PER_M: f64 = 1e5;
+
+/// Allowed `[low, high]` of a track's `belt_mass_kg` (kg).
+pub const BELT_MASS_RANGE_KG: (f64, f64) = (1e-2, 1e4);
+
+/// Largest `|initial_posture_fl|` entry (rad): one turn.
+pub const MAX_POSTURE_RAD: f64 = std::f64::consts::TAU;
+
+/// `v` must be finite and in `[lo, hi]`; else a config error naming `field`, the range and
+/// `why` (the unit and what it is for).
+fn in_closed_range(src: &str, field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::config(
+            src,
+            field,
+            format!("must be in [{lo}, {hi}] ({why}), got {v}"),
+        ))
+    }
+}
+
 /// A DC motor model, with gearing folded in (joint-side constants, SI units).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -234,19 +263,45 @@ impl RobotConfig {
                     format!("unknown motor model `{}`", t.motor),
                 ));
             }
-            positive(src, &format!("{p}.pulley_radius_m"), t.pulley_radius_m)?;
-            non_negative(
-                src,
-                &format!("{p}.rolling_resistance"),
-                t.rolling_resistance,
-            )?;
-            non_negative(src, &format!("{p}.viscous_n_s_per_m"), t.viscous_n_s_per_m)?;
+            for (field, v, (lo, hi), why) in [
+                (
+                    "pulley_radius_m",
+                    t.pulley_radius_m,
+                    PULLEY_RADIUS_RANGE_M,
+                    "metres; the belt's ω = v / r",
+                ),
+                (
+                    "rolling_resistance",
+                    t.rolling_resistance,
+                    (0.0, MAX_ROLLING_RESISTANCE),
+                    "a fraction of the normal load; real tracks are 0.02-0.05",
+                ),
+                (
+                    "viscous_n_s_per_m",
+                    t.viscous_n_s_per_m,
+                    (0.0, MAX_BELT_GAIN_N_S_PER_M),
+                    "N·s/m at the belt",
+                ),
+                (
+                    "speed_kp_n_s_per_m",
+                    t.speed_kp_n_s_per_m,
+                    (0.0, MAX_BELT_GAIN_N_S_PER_M),
+                    "N per m/s at the belt",
+                ),
+                (
+                    "belt_mass_kg",
+                    t.belt_mass_kg,
+                    BELT_MASS_RANGE_KG,
+                    "kg reflected to the belt; lighter belts make the belt speed diverge",
+                ),
+            ] {
+                in_closed_range(src, &format!("{p}.{field}"), v, lo, hi, why)?;
+            }
             positive(
                 src,
                 &format!("{p}.speed_kp_n_s_per_m"),
                 t.speed_kp_n_s_per_m,
             )?;
-            positive(src, &format!("{p}.belt_mass_kg"), t.belt_mass_kg)?;
             let n2: f64 = t.pulley_axis.iter().map(|c| c * c).sum();
             if !(n2.is_finite() && n2 > 1e-12) {
                 return Err(Error::config(
@@ -255,8 +310,18 @@ impl RobotConfig {
                     "must be a non-zero finite 3-vector",
                 ));
             }
-            if !self.posture_sign.contains_key(leg) {
+            let Some(signs) = self.posture_sign.get(leg) else {
                 return Err(Error::config(src, format!("posture_sign.{leg}"), "missing"));
+            };
+            if signs.iter().any(|s| *s != 1.0 && *s != -1.0) {
+                return Err(Error::config(
+                    src,
+                    format!("posture_sign.{leg}"),
+                    format!(
+                        "every sign must be 1 or -1 (it mirrors the front-left posture), got \
+                         {signs:?}"
+                    ),
+                ));
             }
         }
         if self.joints.len() != 16 {
@@ -273,11 +338,18 @@ impl RobotConfig {
                 format!("expected one track per leg (4), got {}", self.tracks.len()),
             ));
         }
-        if self.initial_posture_fl.iter().any(|q| !q.is_finite()) {
+        if self
+            .initial_posture_fl
+            .iter()
+            .any(|q| !(q.is_finite() && q.abs() <= MAX_POSTURE_RAD))
+        {
             return Err(Error::config(
                 src,
                 "initial_posture_fl",
-                "must be 4 finite angles (rad)",
+                format!(
+                    "must be 4 finite angles in [-2π, 2π] rad (one turn either way), got {:?}",
+                    self.initial_posture_fl
+                ),
             ));
         }
         Ok(())
