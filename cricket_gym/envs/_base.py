@@ -45,6 +45,11 @@ def _is_number(x: object) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
+def _is_integer(x: object) -> bool:
+    """An integer (Python's or NumPy's), not a bool."""
+    return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
+
+
 def _json_default(o: object) -> object:
     """NumPy numbers and arrays in keyword arguments and config mappings, as JSON values."""
     if isinstance(o, np.generic):
@@ -90,7 +95,7 @@ MAX_SEED = 2**63 - 1
 
 def core_seed(seed: object) -> int:
     """A reset seed as the core takes it, or :class:`InvalidInputError`."""
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral):
+    if not _is_integer(seed):
         raise InvalidInputError(f"invalid input `seed`: expected an integer, got {seed!r}")
     value = int(seed)
     if not 0 <= value <= MAX_SEED:
@@ -158,16 +163,10 @@ def make_core(
     arguments (rendering arguments are the caller's)."""
     for k in ("render_mode", "width", "height"):
         kwargs.pop(k, None)
-    if (
-        isinstance(n_envs, (bool, np.bool_))
-        or not isinstance(n_envs, numbers.Integral)
-        or not 1 <= n_envs <= MAX_ENVS
-    ):
+    if not (_is_integer(n_envs) and 1 <= n_envs <= MAX_ENVS):
         raise ConfigError(f"num_envs: must be an integer >= 1 and <= {MAX_ENVS}, got {n_envs!r}")
-    if max_episode_steps is not None and (
-        isinstance(max_episode_steps, (bool, np.bool_))
-        or not isinstance(max_episode_steps, numbers.Integral)
-        or not 1 <= max_episode_steps < 2**63
+    if max_episode_steps is not None and not (
+        _is_integer(max_episode_steps) and 1 <= max_episode_steps < 2**63
     ):
         raise ConfigError(
             "max_episode_steps: must be None or an integer in [1, 2**63), "

@@ -54,6 +54,27 @@ pub(crate) fn in_range(src: &str, field: &str, v: f64, lo: f64, hi: f64) -> Resu
     }
 }
 
+/// `v` must be finite and in `[lo, hi]`; else a config error naming `field`, the range and
+/// `why` (the unit and what it is for).
+pub(crate) fn in_closed_range(
+    src: &str,
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    why: &str,
+) -> Result<()> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::config(
+            src,
+            field,
+            format!("must be in [{lo}, {hi}] ({why}), got {v}"),
+        ))
+    }
+}
+
 /// A text file's contents; an I/O error names the path.
 pub(crate) fn read_file(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::Io {

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::physics::terrain::TerrainKind;
-use crate::yaml::{non_negative, parse_yaml, positive, read_file};
+use crate::yaml::{in_closed_range, non_negative, parse_yaml, positive, read_file};
 
 /// Largest `pgs_iterations` and `stabilization_iterations` (per physics step).
 pub const MAX_INNER_ITERATIONS: usize = 100;
@@ -20,20 +20,6 @@ pub const SCALE_RANGE: (f64, f64) = (0.1, 10.0);
 
 /// Largest `|start_xy_m|` component (m).
 pub const MAX_START_XY_M: f64 = 1e4;
-
-/// `v` must be finite and in `[lo, hi]`; else a config error naming `field`, the range and
-/// `why`.
-fn bounded(src: &str, field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        Ok(())
-    } else {
-        Err(Error::config(
-            src,
-            field,
-            format!("must be in [{lo}, {hi}] ({why}), got {v}"),
-        ))
-    }
-}
 
 /// Joint model used for the legs inside rapier.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -175,7 +161,7 @@ impl SimConfig {
                 ));
             }
         }
-        bounded(
+        in_closed_range(
             src,
             "gravity_m_s2",
             self.gravity_m_s2,
@@ -191,7 +177,7 @@ impl SimConfig {
             ("mass_scale", self.mass_scale),
             ("friction_scale", self.friction_scale),
         ] {
-            bounded(
+            in_closed_range(
                 src,
                 field,
                 v,

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::yaml::{non_negative, parse_yaml, positive, read_file};
+use crate::yaml::{in_closed_range, non_negative, parse_yaml, positive, read_file};
 
 /// Allowed `[low, high]` of a track's `pulley_radius_m` (m).
 pub const PULLEY_RADIUS_RANGE_M: (f64, f64) = (1e-3, 1.0);
@@ -27,20 +27,6 @@ pub const BELT_MASS_RANGE_KG: (f64, f64) = (1e-2, 1e4);
 
 /// Largest `|initial_posture_fl|` entry (rad): one turn.
 pub const MAX_POSTURE_RAD: f64 = std::f64::consts::TAU;
-
-/// `v` must be finite and in `[lo, hi]`; else a config error naming `field`, the range and
-/// `why` (the unit and what it is for).
-fn in_closed_range(src: &str, field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        Ok(())
-    } else {
-        Err(Error::config(
-            src,
-            field,
-            format!("must be in [{lo}, {hi}] ({why}), got {v}"),
-        ))
-    }
-}
 
 /// A DC motor model, with gearing folded in (joint-side constants, SI units).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
