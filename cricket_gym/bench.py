@@ -4,7 +4,8 @@ Every episode is logged to ``episodes.csv`` first; the tables (Markdown and CSV)
 computed from that log by :func:`tables_from_log`, never typed in.
 
 - Gait: ``CricketStairs-v0`` with zero residual (the scripted gait), residual PPO
-  (``<models>/stairs.zip``), gait-tuning PPO (``<models>/gait_tune.zip``) at rises of 1, 2, 3
+  (``<models>/stairs.zip``, or an RLlib run or checkpoint folder ``<models>/stairs/``),
+  gait-tuning PPO (``<models>/gait_tune.zip`` or ``gait_tune/``) at rises of 1, 2, 3
   and 4 h_t and at held-out rises (:data:`HELD_OUT_HT`), over ``seeds`` seeds each, with
   domain randomisation on so that seeds differ.
 - Mode switch: ``CricketModeSwitch-v0`` on ``courses`` random courses: the learned policy
@@ -45,14 +46,23 @@ HELD_OUT_HT = (0.83, 1.37, 2.61, 3.43)
 COURSE_SEED0 = 10_000
 
 
+def model_file(models: Path, file: str) -> Path:
+    """``models/<name>.zip`` (stable-baselines3), else ``models/<name>/`` when that is an RLlib
+    run or checkpoint folder; the zip's path when neither exists."""
+    folder = models / Path(file).stem
+    if not (models / file).is_file() and folder.is_dir():
+        return folder
+    return models / file
+
+
 def _gait_runs(models: Path) -> list[tuple[str, str, Any]]:
     runs: list[tuple[str, str, Any]] = [("scripted", STAIRS, zero_policy(STAIRS))]
     for name, env_id, file in (
         ("residual PPO", STAIRS, "stairs.zip"),
         ("gait-tuning PPO", TUNE, "gait_tune.zip"),
     ):
-        path = models / file
-        if path.is_file():
+        path = model_file(models, file)
+        if path.exists():
             policy, _ = model_policy(path)
             runs.append((name, env_id, policy))
         else:
@@ -78,8 +88,8 @@ def collect(models: Path, seeds: int, courses: int) -> list[Episode]:
         ("always roll", constant_policy(0)),
         ("always walk", constant_policy(1)),
     ]
-    path = models / "mode_switch.zip"
-    if path.is_file():
+    path = model_file(models, "mode_switch.zip")
+    if path.exists():
         switch.insert(0, ("learned", model_policy(path)[0]))
     else:
         print(f"bench: {path} not found; the learned mode switch skipped", file=sys.stderr)

@@ -179,12 +179,54 @@ def _add_train(sub: Any) -> None:
     p.add_argument("--run-dir", type=Path, default=None, help="default runs/<env>-<time>-s<seed>")
     p.add_argument("--resume", type=Path, default=None, metavar="RUN", help="a run folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--engine",
+        choices=("sb3", "rllib"),
+        default="sb3",
+        help="sb3 (default): stable-baselines3 on this machine; rllib: Ray RLlib's PPO with "
+        "configs/train/rllib_ppo.yml (needs the distributed extra)",
+    )
+    p.add_argument("--num-env-runners", type=int, default=None, metavar="N", help="rllib")
+    p.add_argument("--envs-per-runner", type=int, default=None, metavar="M", help="rllib")
+    p.add_argument(
+        "--address",
+        default=None,
+        metavar="HOST:PORT",
+        help="rllib: join this Ray cluster (default: start a local Ray bound to 127.0.0.1)",
+    )
     p.set_defaults(func=_train)
 
 
 def _train(args: argparse.Namespace) -> int:
     from .train import train
 
+    if args.engine == "rllib":
+        from .rllib import train as train_rllib
+
+        try:
+            run = train_rllib(
+                config=args.config,
+                env_id=args.env,
+                timesteps=args.timesteps,
+                seed=args.seed,
+                run_dir=args.run_dir,
+                resume=args.resume,
+                progress_bar=not args.no_progress,
+                num_env_runners=args.num_env_runners,
+                envs_per_runner=args.envs_per_runner,
+                address=args.address,
+            )
+        except KeyboardInterrupt:
+            return 130
+        print(f"run folder: {run}")
+        return 0
+    for flag, v in (
+        ("--num-env-runners", args.num_env_runners),
+        ("--envs-per-runner", args.envs_per_runner),
+        ("--address", args.address),
+    ):
+        if v is not None:
+            raise ValueError(f"{flag} is for --engine rllib (the sb3 engine runs on one machine)")
     try:
         run = train(
             config=args.config,
@@ -208,7 +250,12 @@ def _add_evaluate(sub: Any) -> None:
         description="Seeded episodes of a saved PPO model (its VecNormalize statistics beside "
         "it are applied): success rate, time, energy, energy per metre, minimum margin.",
     )
-    p.add_argument("model", type=Path, help="a model .zip (run folder or training/pretrained)")
+    p.add_argument(
+        "model",
+        type=Path,
+        help="a model .zip (run folder or training/pretrained), or an RLlib run folder or "
+        "checkpoint folder",
+    )
     p.add_argument("--episodes", type=_positive_int, default=10)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--rise", type=_nonnegative_float, default=None, help="rise in h_t")

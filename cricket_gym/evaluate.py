@@ -214,10 +214,15 @@ def model_sidecar(model: Path) -> dict[str, Any]:
 
 def model_policy(model: str | os.PathLike[str]) -> tuple[Policy, dict[str, Any]]:
     """A trained PPO model as a policy (its VecNormalize statistics applied to the
-    observations), and its sidecar."""
+    observations), and its sidecar. A folder is an RLlib run or checkpoint
+    (:func:`cricket_gym.rllib.checkpoint_policy`)."""
+    path = Path(model)
+    if path.is_dir():
+        from .rllib import checkpoint_policy
+
+        return checkpoint_policy(path)
     from stable_baselines3 import PPO
 
-    path = Path(model)
     if not path.is_file():
         raise ConfigError(f"model {path}: no such file")
     side = model_sidecar(path)

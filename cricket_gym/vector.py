@@ -82,6 +82,14 @@ class CricketVectorEnv(VectorEnv[Any, Any, Any], EzPickle):
         self._renderer: Any = None
         self._seeded = False
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """EzPickle's unpickling (a fresh environment from the constructor arguments), with
+        the temporary copy it builds marked closed: some Gymnasium versions close a vector
+        environment when it is garbage-collected, which would close the shared simulations."""
+        out = type(self)(*state["_ezpickle_args"], **state["_ezpickle_kwargs"])
+        self.__dict__.update(out.__dict__)
+        out.closed = True
+
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
@@ -154,9 +162,12 @@ class CricketVectorEnv(VectorEnv[Any, Any, Any], EzPickle):
         )
 
     def close_extras(self, **kwargs: Any) -> None:
-        """Stop the environments and their helper threads."""
-        self._core.close()
-        if self._renderer is not None:
+        """Stop the environments and their helper threads (also after a failed ``__init__``:
+        some Gymnasium versions close a vector environment when it is garbage-collected)."""
+        core = getattr(self, "_core", None)
+        if core is not None:
+            core.close()
+        if getattr(self, "_renderer", None) is not None:
             self._renderer.close()
             self._renderer = None
 
