@@ -8,20 +8,26 @@
 PYTHON ?= python3.11
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
+# DISTRIBUTED=0 (for a new .venv) leaves out Ray RLlib (the distributed extra, about 670 MB
+# and 40 s): tests/test_rllib.py's Ray tests are then skipped.
+DISTRIBUTED ?= 1
+RAY_SPEC := "ray[rllib]>=2.61,<3"
+RAY_DEPS := $(if $(filter 1,$(DISTRIBUTED)),$(RAY_SPEC))
 CARGO  ?= cargo
 
 .PHONY: demo test test-rust test-python bench soak lint setup clean
 
 # A virtual environment with the build, runtime and test dependencies (maturin, numpy,
 # matplotlib, gymnasium, stable-baselines3 with torch, moviepy for videos, pyyaml, tensorboard,
-# tqdm and rich for training, rl_zoo3 (its command is tested), pytest, hypothesis, ruff).
+# tqdm and rich for training, rl_zoo3 (its command is tested), pytest, hypothesis, ruff, and
+# Ray RLlib unless DISTRIBUTED=0).
 $(VENV)/.deps: pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet "maturin>=1.7,<2" "numpy>=1.24" "matplotlib>=3.7" "pytest>=7" "hypothesis>=6.100" "ruff>=0.6" \
 		"gymnasium>=1.1" "stable-baselines3>=2.4" "moviepy>=1.0" \
-		"pyyaml>=6" "tensorboard>=2.10" "tqdm>=4.60" "rich>=12" "rl_zoo3>=2.4"
+		"pyyaml>=6" "tensorboard>=2.10" "tqdm>=4.60" "rich>=12" "rl_zoo3>=2.4" $(RAY_DEPS)
 	touch $@
 
 # (Re)build the extension in place: cheap when nothing changed.

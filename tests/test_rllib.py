@@ -355,6 +355,7 @@ def two_nodes() -> Iterator[dict[str, Any]]:
     finally:
         pids = _tree({proc.pid})
         proc.stdin.close()
+        proc.stdout.close()
         try:
             proc.wait(timeout=60)
         except subprocess.TimeoutExpired:
