@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from . import CricketGymError, __version__, soak
+from .replay import cli as replay_cli
 
 
 def _positive_float(text: str) -> float:
@@ -126,6 +127,14 @@ def _add_climb(sub: Any) -> None:
         metavar="J",
         help="runs in parallel (default: the number of CPUs)",
     )
+    p.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also record the first climb, every control step, into FILE for `cricket-gym "
+        "replay` (the same gait as CricketStairs-v0 with a zero residual)",
+    )
     p.set_defaults(func=_climb)
 
 
@@ -146,6 +155,11 @@ def _climb(args: argparse.Namespace) -> int:
     files = results.write_all(out, res)
     for f in files:
         print(f"wrote {f}", file=sys.stderr)
+    if args.record is not None:
+        from .replay.cli import record_climb, record_note
+
+        record_climb(rises[0], args.tread, args.steps, args.record)
+        print(record_note(args.record), file=sys.stderr)
     if args.json:
         for r in res.climbs:
             row = {k: _json_safe(v) for k, v in results.climb_row(r).items()}
@@ -261,6 +275,13 @@ def _add_evaluate(sub: Any) -> None:
     p.add_argument("--rise", type=_nonnegative_float, default=None, help="rise in h_t")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--video", type=Path, default=None, help="MP4 of the first episode")
+    p.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="recording of the first episode for `cricket-gym replay`",
+    )
     p.set_defaults(func=_evaluate)
 
 
@@ -273,7 +294,12 @@ def _evaluate(args: argparse.Namespace) -> int:
         seed=args.seed,
         rise=args.rise,
         video=str(args.video) if args.video else None,
+        record=str(args.record) if args.record else None,
     )
+    if args.record:
+        from .replay.cli import record_note
+
+        print(record_note(args.record), file=sys.stderr)
     if args.json:
         clean = {k: _json_safe(v) for k, v in summary.items() if k != "episode_log"}
         clean["episode_log"] = [
@@ -356,6 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_bench(sub)
     _add_demo(sub)
     soak.add_subcommand(sub)
+    replay_cli.add_subcommand(sub)
     return parser
 
 

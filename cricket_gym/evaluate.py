@@ -58,13 +58,21 @@ def run_episodes(
     name: str,
     env_kwargs: Mapping[str, Any] | None = None,
     video: str | os.PathLike[str] | None = None,
+    record: str | os.PathLike[str] | None = None,
 ) -> list[Episode]:
     """One episode per seed with ``policy(obs, info) -> action``; ``video`` writes an MP4 of
-    the first episode (needs moviepy)."""
+    the first episode (needs moviepy), ``record`` a recording of it for ``cricket-gym
+    replay`` (:class:`cricket_gym.replay.RecordEpisode`, with the actuator log on)."""
     kwargs = dict(env_kwargs or {})
     if video is not None:
         kwargs["render_mode"] = "rgb_array"
+    if record is not None:
+        from .replay.record import RecordEpisode, with_actuator_log
+
+        kwargs = with_actuator_log(kwargs)
     env = gym.make(env_id, **kwargs)
+    if record is not None:
+        env = RecordEpisode(env, record)
     if video is not None:
         from gymnasium.wrappers import RecordVideo
 
@@ -270,6 +278,7 @@ def evaluate(
     seed: int = 0,
     rise: float | None = None,
     video: str | None = None,
+    record: str | None = None,
 ) -> tuple[dict[str, Any], list[Episode]]:
     """Evaluate a saved model; returns the summary and the episode records."""
     if episodes < 1:
@@ -285,6 +294,7 @@ def evaluate(
         name=Path(model).stem,
         env_kwargs=kwargs,
         video=video,
+        record=record,
     )
     summary = {"model": str(model), "env_id": side["env_id"], **summarize(eps)}
     summary["episode_log"] = [asdict(e) for e in eps]
