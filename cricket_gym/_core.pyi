@@ -82,6 +82,7 @@ class _StateDict(TypedDict):
     qd: _FloatArray
     tau: _FloatArray
     q_target: _FloatArray
+    gravity_torque_nm: _FloatArray
     track_speed: _FloatArray
     track_command: _FloatArray
     track_tau: _FloatArray
@@ -89,6 +90,8 @@ class _StateDict(TypedDict):
     track_load_n: _FloatArray
     track_normal_n: _FloatArray
     track_friction_n: _FloatArray
+    track_force_n: _FloatArray
+    track_cop_m: _FloatArray
     track_contact: _BoolArray
     contact_points: _FloatArray
     contact_legs: npt.NDArray[np.int64]

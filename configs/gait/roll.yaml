@@ -16,3 +16,17 @@ mounted_tolerance_m: 0.01    # a pair has mounted when the terrain under its tra
 max_joint_acc_rad_s2: 4.0    # joint acceleration limit of the reconfiguring moves (assumption: quick enough to finish within the trigger distance)
 stall_window_s: 1.5          # stall detection window (assumption: several times the 0.2 s belt/joint settling)
 stall_min_progress_m: 0.01   # stalled: over the window the body neither advanced nor rose by this much (assumption: 1 cm, far below 1.5 s of motion at any useful speed)
+# The posture without internal forces (rust_env/src/locomotion/posture.rs): joint targets offset
+# so the joints carry the least-heat distribution of the weight, corrected from the measured
+# contact forces, and belts that share the traction by normal load. ASSUMPTIONS, tuned on flat
+# ground and 1 h_t steps at 0.2 m/s (`cargo run --release --example internal_forces`).
+posture:
+  enabled: true
+  force_gain: 0.3               # fraction of the joint-torque error removed per control step (tuned: converges in about 10 steps without ringing)
+  max_offset_rad: 0.2           # largest joint-target offset (assumption: 0.2 rad x kp 150-200 N·m/rad covers the 38 N·m torque limit)
+  planning_friction: 0.02       # tangential/normal force the wanted distribution may use (assumption: near zero, no internal force)
+  fallback_friction: 0.5        # friction of the least-tangential fallback on a slope or an edge (assumption: below the 0.9 rubber-on-concrete of cricket.yaml)
+  min_normal_n: 2.0             # a track with less normal force carries nothing (assumption: 1 % of the weight)
+  replan_distance_m: 0.01       # solve the distribution again when a contact moves 1 cm in the body frame or the body turns 0.01 rad (assumption)
+  belt_share_gain_m_s_per_n: 0.002  # belt speed trim per newton of load error (tuned)
+  max_belt_trim_m_s: 0.05       # largest belt speed trim (assumption: a quarter of the 0.2 m/s rolling speed)

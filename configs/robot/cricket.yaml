@@ -41,9 +41,14 @@ motor_models:
     r_a: 3.43
     supply_v: 24.0
     torque_limit_nm: 20.0
-# Rolling posture of the front-left leg: thigh down and forward, track link level with the ground.
-# The other legs take its mirror image through posture_sign (see rust_env/src/robot/kinematics.rs).
-initial_posture_fl: [0.0, 1.3, -0.5, -0.8]
+# Rolling posture of the front-left leg: thigh down and slightly back, knee bent forward, track level
+# with the ground, its joint-4 end under the shoulder. The other legs take its mirror image through
+# posture_sign (see rust_env/src/robot/kinematics.rs). ASSUMPTION (the paper gives no rolling posture):
+# chosen by `cargo run --release --example internal_forces -- --posture 0,T2,T3,T4` over a grid of
+# level-track postures for the least joint holding heat: with the legs under the body the weight
+# passes close to the pitch axes, so the joints hold 0.2-0.8 W instead of 3.3 W, and the compliant
+# legs no longer splay (the splay was what the belts fought). Body 0.33 m up, 0.25 m stability margin.
+initial_posture_fl: [0.0, 1.9, -0.5, -1.4]
 posture_sign:
   fl: [1.0, 1.0, 1.0, 1.0]
   fr: [1.0, -1.0, -1.0, -1.0]

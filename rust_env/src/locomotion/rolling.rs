@@ -29,10 +29,11 @@
 
 use std::path::Path;
 
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::locomotion::posture::{share_belt_loads, PostureController, PostureParams};
 use crate::locomotion::trajectory::{JointLimits, JointPoint, JointTrajectory};
 use crate::physics::sim::{EnergyState, Simulation, State, N_JOINTS};
 use crate::robot::kinematics::LegKinematics;
@@ -63,6 +64,9 @@ pub struct RollParams {
     pub stall_window_s: f64,
     /// Stalled: the body advanced less than this over the window (m).
     pub stall_min_progress_m: f64,
+    /// The posture without internal forces and the belts' load sharing
+    /// ([`crate::locomotion::posture`]).
+    pub posture: PostureParams,
 }
 
 impl RollParams {
@@ -97,6 +101,7 @@ impl RollParams {
         ] {
             in_range(source_name, field, v, lo, hi)?;
         }
+        p.posture.validate(source_name)?;
         if p.trigger_distance_m >= p.lookahead_m {
             return Err(Error::config(
                 source_name,
@@ -210,12 +215,7 @@ fn leg_q(q: &[f64; N_JOINTS], leg: usize) -> [f64; 4] {
     std::array::from_fn(|j| q[leg * 4 + j])
 }
 
-fn body_iso(s: &State) -> Isometry3<f64> {
-    let [w, x, y, z] = s.body_quat;
-    let rot = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
-    let [px, py, pz] = s.body_pos;
-    Isometry3::from_parts(Translation3::new(px, py, pz), rot)
-}
+use crate::locomotion::posture::body_iso;
 
 /// The two ends of a leg's track axis in the body frame: (joint-4 end, tip).
 fn track_ends(k: &LegKinematics, q: &[f64; 4]) -> (Vector3<f64>, Vector3<f64>) {
@@ -266,6 +266,7 @@ pub struct RollController {
     stalled: bool,
     max_rise_m: f64,
     unmountable: bool,
+    posture: PostureController,
 }
 
 impl RollController {
@@ -289,6 +290,7 @@ impl RollController {
             [1.0, 0.0]
         };
         let q_roll = sim.robot_config().initial_posture();
+        let posture = PostureController::new(sim.robot_config(), params.posture.clone())?;
         let mut c = RollController {
             params,
             speed: speed_m_s,
@@ -304,6 +306,7 @@ impl RollController {
             stalled: false,
             max_rise_m: 0.0,
             unmountable: false,
+            posture,
         };
         let t = s.time_s;
         for pair in 0..2 {
@@ -580,7 +583,44 @@ impl RollController {
                 self.targets[pair * 8..pair * 8 + 8].copy_from_slice(&q);
             }
         }
-        Ok((self.targets, [self.speed; 4]))
+        let s = sim.state();
+        let iso = body_iso(s);
+        let driven = self.speed.abs() > 1e-6;
+        // The joints set each track's normal load and centre of pressure; driven belts own
+        // the force along their motion, which they share (`share_belt_loads`); standing,
+        // the joints hold the fore-aft forces too. A pair in flipper mode or still moving is
+        // left alone.
+        let ignore: [[Option<Vector3<f64>>; 2]; 4] = std::array::from_fn(|leg| {
+            let f = self.legs[leg].frames(&leg_q(&s.q, leg));
+            let belt = iso.rotation * (f[4].rotation * Vector3::x());
+            let lateral = iso.rotation * (f[4].rotation * Vector3::z());
+            [driven.then_some(belt), Some(lateral)]
+        });
+        let active: [bool; 4] = std::array::from_fn(|leg| {
+            let pair = leg / 2;
+            self.modes[pair] == PairMode::Rolling
+                && self.moves[pair]
+                    .as_ref()
+                    .is_none_or(|m| t - m.t0 >= m.traj.duration_s())
+        });
+        let q = self.posture.targets(&self.targets, s, &active, &ignore);
+        let p = &self.params.posture;
+        let speeds = if p.enabled && driven {
+            share_belt_loads(
+                &[self.speed; 4],
+                s,
+                p.belt_share_gain_m_s_per_n,
+                p.max_belt_trim_m_s,
+            )
+        } else {
+            [self.speed; 4]
+        };
+        Ok((q, speeds))
+    }
+
+    /// The posture loop (its offsets and status).
+    pub fn posture(&self) -> &PostureController {
+        &self.posture
     }
 
     /// The second half of [`RollController::step`]: stall detection over a sliding window

@@ -153,6 +153,9 @@ pub struct State {
     pub tau: [f64; N_JOINTS],
     /// The joint targets in force (rad).
     pub q_target: [f64; N_JOINTS],
+    /// Torque each joint's motor must hold against the weight of its leg's links beyond it,
+    /// at the current pose (N·m; the leg's gravity torque, no contact forces).
+    pub gravity_torque_nm: [f64; N_JOINTS],
     /// Belt speeds (m/s).
     pub track_speed: [f64; N_TRACKS],
     /// Commanded belt speeds (m/s).
@@ -167,6 +170,12 @@ pub struct State {
     pub track_normal_n: [f64; N_TRACKS],
     /// Friction force of the terrain on each track (world, N), mean over the last control period.
     pub track_friction_n: [[f64; 3]; N_TRACKS],
+    /// Whole contact force of the terrain on each track, normal plus friction (world, N),
+    /// mean over the last control period.
+    pub track_force_n: [[f64; 3]; N_TRACKS],
+    /// Each track's centre of pressure over the last control period: its contact points
+    /// weighted by their normal force (world, m); NaN for a track that carried nothing.
+    pub track_cop_m: [[f64; 3]; N_TRACKS],
     /// Whether each track touches the terrain.
     pub track_contact: [bool; N_TRACKS],
     /// Track-terrain contact points (world, m).
@@ -851,6 +860,29 @@ impl Simulation {
         (q, qd, sep, axis)
     }
 
+    /// Torque each joint's motor must hold against the weight of the links beyond it (N·m):
+    /// `τ_k = −a_k · Σ_b (c_b − o_k) × m_b g` over the links `b` of joint `k`'s leg from its
+    /// child on, with `a_k`, `o_k` the joint's axis and anchor (joints are leg-major, four
+    /// per leg, each the parent of the next).
+    pub fn gravity_torques(&self) -> [f64; N_JOINTS] {
+        let g = Vector::new(0.0, 0.0, -(self.sim_cfg.gravity_m_s2 as Real));
+        std::array::from_fn(|k| {
+            let j = &self.joints[k];
+            let p = &self.world.bodies[j.parent];
+            let w1 = *p.position() * j.frame1;
+            let axis = w1.rotation * Vector::X;
+            let o = w1.translation;
+            let leg_end = (k / 4 + 1) * 4;
+            let m: Vector = (k..leg_end)
+                .map(|b| {
+                    let rb = &self.world.bodies[self.joints[b].child];
+                    (rb.center_of_mass() - o).cross(g * rb.mass())
+                })
+                .sum();
+            -(m.dot(axis) as f64)
+        })
+    }
+
     /// Advance one control period with 16 joint targets (rad) and 4 belt speeds (m/s).
     pub fn step(&mut self, joint_targets: &[f64], track_speeds: &[f64]) -> Result<&State> {
         check_finite("joint_targets", joint_targets, N_JOINTS)?;
@@ -952,6 +984,8 @@ impl Simulation {
                 acc.points += f.points;
                 for a in 0..3 {
                     acc.friction_n[a] += f.friction_n[a];
+                    acc.normal_vec_n[a] += f.normal_vec_n[a];
+                    acc.pressure_moment[a] += f.pressure_moment[a];
                 }
             }
             if let Some(t) = self.detect_blowup(max_pen, max_sep) {
@@ -968,6 +1002,13 @@ impl Simulation {
             self.state.track_load_n[i] = f.load_n / n;
             self.state.track_normal_n[i] = f.normal_n / n;
             self.state.track_friction_n[i] = f.friction_n.map(|v| v / n);
+            self.state.track_force_n[i] =
+                std::array::from_fn(|a| (f.friction_n[a] + f.normal_vec_n[a]) / n);
+            self.state.track_cop_m[i] = if f.normal_n > 0.0 {
+                f.pressure_moment.map(|v| v / f.normal_n)
+            } else {
+                [f64::NAN; 3]
+            };
         }
         self.state.steps += 1;
         self.read_state(e_step, e_mech, e_heat, max_pen, max_sep);
@@ -1073,6 +1114,7 @@ impl Simulation {
             s.q[k] = q;
             s.qd[k] = qd;
         }
+        s.gravity_torque_nm = self.gravity_torques();
         for i in 0..N_TRACKS {
             s.track_speed[i] = self.belts[i].speed;
             s.track_command[i] = self.belts[i].command;

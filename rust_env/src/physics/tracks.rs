@@ -113,6 +113,11 @@ pub struct TrackContactForces {
     pub points: usize,
     /// Total friction force on the track (world, N).
     pub friction_n: [f64; 3],
+    /// Total normal force on the track (world vector, N).
+    pub normal_vec_n: [f64; 3],
+    /// Σ p |f_n| over the contact points (world, N·m): divided by `normal_n`, the centre of
+    /// pressure.
+    pub pressure_moment: [f64; 3],
 }
 
 /// Impulses of one contact point on collider 1 of its manifold, in world coordinates:
@@ -150,6 +155,9 @@ pub fn accumulate_track_pair(
         return;
     };
     let track_pose = *track_col.position();
+    let Some(first_pose) = colliders.get(pair.collider1).map(|c| *c.position()) else {
+        return;
+    };
     for m in rigid.solver_manifolds() {
         let normal = m.data.normal;
         let n_out = if first { normal } else { -normal };
@@ -162,10 +170,18 @@ pub fn accumulate_track_pair(
             let (jn, jt) = point_impulses_on_first(normal, p.data.impulse, ti);
             let (jn, jt) = if first { (jn, jt) } else { (-jn, -jt) };
             out.load_n -= (jt.dot(dir) as f64) / dt;
-            out.normal_n += (jn.length() as f64) / dt;
+            let fn_ = (jn.length() as f64) / dt;
+            out.normal_n += fn_;
             out.points += 1;
             for (a, c) in out.friction_n.iter_mut().zip([jt.x, jt.y, jt.z]) {
                 *a += c as f64 / dt;
+            }
+            for (a, c) in out.normal_vec_n.iter_mut().zip([jn.x, jn.y, jn.z]) {
+                *a += c as f64 / dt;
+            }
+            let w = first_pose.transform_point(p.local_p1);
+            for (a, c) in out.pressure_moment.iter_mut().zip([w.x, w.y, w.z]) {
+                *a += c as f64 * fn_;
             }
         }
     }

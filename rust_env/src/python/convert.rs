@@ -51,6 +51,7 @@ pub fn state_dict<'py>(py: Python<'py>, s: &State) -> PyResult<Bound<'py, PyDict
     d.set_item("qd", arr(py, &s.qd))?;
     d.set_item("tau", arr(py, &s.tau))?;
     d.set_item("q_target", arr(py, &s.q_target))?;
+    d.set_item("gravity_torque_nm", arr(py, &s.gravity_torque_nm))?;
     d.set_item("track_speed", arr(py, &s.track_speed))?;
     d.set_item("track_command", arr(py, &s.track_command))?;
     d.set_item("track_tau", arr(py, &s.track_tau))?;
@@ -58,6 +59,8 @@ pub fn state_dict<'py>(py: Python<'py>, s: &State) -> PyResult<Bound<'py, PyDict
     d.set_item("track_load_n", arr(py, &s.track_load_n))?;
     d.set_item("track_normal_n", arr(py, &s.track_normal_n))?;
     d.set_item("track_friction_n", rows3(py, &s.track_friction_n)?)?;
+    d.set_item("track_force_n", rows3(py, &s.track_force_n)?)?;
+    d.set_item("track_cop_m", rows3(py, &s.track_cop_m)?)?;
     d.set_item("track_contact", PyArray1::from_slice(py, &s.track_contact))?;
     d.set_item("contact_points", rows3(py, &s.contact_points)?)?;
     let legs: Vec<i64> = s.contact_legs.iter().map(|&l| l as i64).collect();
