@@ -161,7 +161,7 @@ def make_core(
 ) -> Any:
     """A ``BatchEnv`` of ``n_envs`` environments of ``env_cls``'s task from its keyword
     arguments (rendering arguments are the caller's)."""
-    for k in ("render_mode", "width", "height"):
+    for k in ("render_mode", "width", "height", "viewer"):
         kwargs.pop(k, None)
     if not (_is_integer(n_envs) and 1 <= n_envs <= MAX_ENVS):
         raise ConfigError(f"num_envs: must be an integer >= 1 and <= {MAX_ENVS}, got {n_envs!r}")
@@ -216,6 +216,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
+        viewer: str = "matplotlib",
         **task_overrides: Any,
     ) -> None:
         env_kwargs = dict(
@@ -233,8 +234,15 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
             render_mode=render_mode,
             width=width,
             height=height,
+            viewer=viewer,
             **env_kwargs,
         )
+        if viewer not in ("matplotlib", "browser"):
+            raise ConfigError(
+                f"viewer: expected 'matplotlib' (a window) or 'browser' (a 3D view on "
+                f"http://127.0.0.1:PORT/, cricket_gym.replay.live), got {viewer!r}"
+            )
+        self._viewer = viewer
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(
                 f"render_mode: expected one of {self.metadata['render_modes']} or None, "
@@ -250,6 +258,8 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         self._trunc = np.zeros(1, dtype=bool)
         self._renderer: Any = None
         self._window: Any = None
+        self._live: Any = None
+        self._last_info: dict[str, Any] | None = None
         self._seeded = False
 
     # ----------------------------------------------------------------------------------
@@ -333,6 +343,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         else:
             episode_seed = -1
         infos = self._core.reset_into([episode_seed], self._obs)
+        self._last_info = infos[0]
         self._seeded = True
         return self._obs[0].copy(), infos[0]
 
@@ -363,6 +374,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         infos = self._core.step_into(
             self._action_row(action), self._obs, self._rew, self._term, self._trunc
         )
+        self._last_info = infos[0]
         if self.render_mode == "human":
             self.render()
         return (
@@ -374,9 +386,18 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         )
 
     def render(self) -> npt.NDArray[np.uint8] | None:
-        """``rgb_array``: an (H, W, 3) picture, side and top views; ``human``: a window."""
+        """``rgb_array``: an (H, W, 3) picture, side and top views; ``human``: a window, or with
+        ``viewer="browser"`` the live 3D view on http://127.0.0.1:PORT/ (its address printed
+        on the first call; :mod:`cricket_gym.replay.live`)."""
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        if self.render_mode == "human" and self._viewer == "browser":
+            if self._live is None:
+                from ..replay.live import LiveView
+
+                self._live = LiveView(self)
+            self._live.show(self)
             return None
         from ..render import HumanWindow, Renderer
 
@@ -396,7 +417,7 @@ class CricketEnv(gym.Env[Obs, Any], EzPickle):
         core = getattr(self, "_core", None)
         if core is not None:
             core.close()
-        for attr in ("_renderer", "_window"):
+        for attr in ("_renderer", "_window", "_live"):
             obj = getattr(self, attr, None)
             if obj is not None:
                 obj.close()

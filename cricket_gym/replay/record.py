@@ -10,7 +10,8 @@ row per environment step (row 0 is the reset) of
 
 - ``time_s``; ``link_pos`` (T, L, 3) and ``link_quat`` (T, L, 4, w x y z) of every URDF link;
   ``q`` (T, 16) joint angles (recovered from the link poses, unwrapped over time);
-- ``belt_speed_m_s`` (T, 4): the track motors' pulley speed times the pulley radius;
+- ``belt_speed_m_s`` (T, 4): the belts' speed where the observation has it (the stairs
+  task), else the track motors' pulley speed times the pulley radius (actuator log), else NaN;
 - ``track_contact`` (T, 4); ``contact_points`` (T, K, 3) and ``contact_track`` (T, K), NaN and
   -1 past each row's points; ``support_polygon`` (T, P, 2), the convex hull of the contact
   points seen from above, NaN-padded; ``com`` (T, 3); ``stability_margin_m`` (T,);
@@ -152,7 +153,8 @@ class Recording:
 
     def frame_at(self, t: float) -> int:
         """The last row at or before simulated time ``t`` (clamped to the recording)."""
-        i = int(np.searchsorted(self.time_s, t, side="right")) - 1
+        # (1e-9 s: the recorded times are sums of physics steps, 20 s may read 19.99999999)
+        i = int(np.searchsorted(self.time_s, t + 1e-9, side="right")) - 1
         return min(max(i, 0), self.n_frames - 1)
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -194,7 +196,8 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
     if not p.is_file():
         raise RecordingError(f"recording {p}: not a file")
     try:
-        with np.load(p, allow_pickle=False) as z:
+        # Opened here, so that the file is closed when NumPy gives up on a broken archive.
+        with p.open("rb") as f, np.load(f, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, OSError, EOFError, ValueError, KeyError) as e:
         raise RecordingError(
@@ -527,15 +530,15 @@ class EpisodeRecorder:
         belt = act.pop("_belt", None)
         arrays.update(act)
         names_obs = self.meta["obs_names"]
-        if belt is None:
+        cols = [
+            names_obs.index(f"track_speed_{i}")
+            for i in range(len(self._legs))
+            if f"track_speed_{i}" in names_obs
+        ]
+        if len(cols) == len(self._legs):  # the belts' speed state, observed
+            belt = arrays["obs"][:, cols].astype(np.float32)
+        elif belt is None:
             belt = np.full((n, len(self._legs)), np.nan, dtype=np.float32)
-            cols = [
-                names_obs.index(f"track_speed_{i}")
-                for i in range(len(self._legs))
-                if f"track_speed_{i}" in names_obs
-            ]
-            if len(cols) == len(self._legs):
-                belt = arrays["obs"][:, cols].astype(np.float32)
         arrays["belt_speed_m_s"] = belt
         for key, v in info.items():
             arrays[f"info_{key}"] = v

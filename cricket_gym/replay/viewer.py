@@ -211,7 +211,8 @@ class RobotScene:
             "/com_line",
             points=np.zeros((1, 2, 3), dtype=np.float32),
             colors=(0, 0, 0),
-            line_width=2.0,
+            thickness=2.0,
+            thickness_units="screen",
         )
         self._contacts = scene.add_point_cloud(
             "/contacts",
@@ -224,7 +225,8 @@ class RobotScene:
             "/support_polygon",
             points=np.zeros((1, 2, 3), dtype=np.float32),
             colors=STABLE,
-            line_width=4.0,
+            thickness=4.0,
+            thickness_units="screen",
         )
         self._contact_state = [None] * len(self._track_links)
         self.body_pos = np.zeros(3)
@@ -290,10 +292,8 @@ class RobotScene:
         if not np.any(np.abs(d) > 1e-6):
             return
         for client in self.server.get_clients().values():
-            cam = client.camera
-            with client.atomic():
-                cam.look_at = tuple(np.asarray(cam.look_at) + d)
-                cam.position = tuple(np.asarray(cam.position) + d)
+            # viser moves look_at with the position, keeping the orientation.
+            client.camera.position = tuple(np.asarray(client.camera.position) + d)
 
     def aim(self, client: Any) -> None:
         """Point ``client``'s camera at the body from :data:`CAMERA_OFFSET`."""
@@ -451,7 +451,7 @@ class ReplayServer:
         self._slider = gui.add_slider(
             "time (s)",
             min=0.0,
-            max=max(self.t1 - self.t0, step),
+            max=round(max(self.t1 - self.t0, step), 3),
             step=max(step, 1e-3),
             initial_value=0.0,
         )
@@ -580,7 +580,7 @@ class ReplayServer:
         offset = t - self.t0
         self._charts.mark(offset)
         if abs(float(self._slider.value) - offset) > 0.5 * self._slider.step:
-            self._slider.value = offset
+            self._slider.value = round(offset, 3)
         lines = [
             f"t = {r.time_s[i] - self.t0:.2f} s · frame {i + 1}/{r.n_frames}",
             (
