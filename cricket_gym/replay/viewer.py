@@ -46,6 +46,7 @@ TRACK_CONTACT = (194, 94, 0)
 BELT_MARK = (255, 214, 0)
 TERRAIN = (154, 154, 154)
 FLOOR = (201, 194, 184)
+FLOOR_MARK = (120, 114, 106)
 COM = (255, 214, 0)
 CONTACT = (123, 31, 162)
 STABLE = (44, 160, 44)
@@ -145,13 +146,24 @@ class RobotScene:
         scene.add_box(
             "/floor", color=FLOOR, dimensions=(60.0, 12.0, 0.02), position=(10.0, 0.0, -0.01)
         )
-        scene.add_grid(
-            "/grid",
-            width=40.0,
-            height=12.0,
-            cell_size=0.25,
-            position=(10.0, 0.0, 0.001),
-            plane="xy",
+        # Floor marks every 0.5 m across the direction of travel, so that motion shows when
+        # the camera follows: one instanced mesh (viser's grid shader halves the frame rate
+        # of software WebGL).
+        import trimesh
+
+        mark = trimesh.creation.box(extents=(0.025, 12.0, 0.004))
+        xs = np.arange(-10.0, 30.01, 0.5)
+        scene.add_batched_meshes_simple(
+            "/floor_marks",
+            np.asarray(mark.vertices, dtype=np.float32),
+            np.asarray(mark.faces, dtype=np.uint32),
+            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(xs), 1)).astype(np.float32),
+            batched_positions=np.column_stack(
+                [xs, np.zeros_like(xs), np.full_like(xs, 0.001)]
+            ).astype(np.float32),
+            batched_colors=FLOOR_MARK,
+            cast_shadow=False,
+            receive_shadow=False,
         )
         for i, b in enumerate(np.asarray(terrain, dtype=np.float64).reshape(-1, 7)):
             lo, hi = b[:3], b[3:6]
