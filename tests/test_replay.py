@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import threading
 import time
@@ -289,6 +290,18 @@ def test_replay_command_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "must be a port in 0-65535" in capsys.readouterr().err
 
 
+def test_replay_command_serves_and_stops_by_itself(
+    climb_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    t0 = time.monotonic()
+    assert cli.main(["replay", str(climb_file), "--port", "0", "--max-time", "1"]) == 0
+    assert time.monotonic() - t0 < 20
+    captured = capsys.readouterr()
+    assert f"replay of {climb_file} at http://127.0.0.1:" in captured.out
+    assert re.search(r"CricketStairs-v0: \d+ frames over [\d.]+ s simulated, success", captured.err)
+    assert "stopped after 1 s" in captured.err
+
+
 def test_viewer_keyword_is_checked() -> None:
     with pytest.raises(ConfigError, match="viewer: expected 'matplotlib'.*got 'vr'"):
         gym.make(STAIRS, render_mode="human", viewer="vr")
@@ -542,3 +555,35 @@ def test_mode_switch_course_replays_in_headless_chromium(browser: Any, course: R
         f"course replay: page ready in {stats['load_s']:.1f} s, browser "
         f"{stats['browser_fps']:.1f} frames/s, scene updates {stats['server_fps']:.1f}/s"
     )
+
+
+def test_live_view_in_headless_chromium(browser: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CRICKET_GYM_VIEWER_PORT", "0")
+    env = gym.make(STAIRS, rise=2.0, render_mode="human", viewer="browser")
+    try:
+        env.reset(seed=0)
+        env.step(np.zeros(20))
+        live = env.unwrapped._live
+        browser.get(live.url)
+        _wait(lambda: len(live.viewer.server.get_clients()) == 1, 60, "the page to connect")
+        env.step(np.zeros(20))  # the first state after the page connected
+        _wait(
+            lambda: _blue_fraction(_centre(_shot(browser))) > 0.3,
+            90,
+            "the robot's body at the middle of the live view",
+        )
+        first = _shot(browser)
+        for _ in range(600):  # 12 s of the climb: the body rises onto the step
+            env.step(np.zeros(20))
+        time.sleep(2.0)
+        later = _shot(browser)
+        diff = np.abs(_centre(later, 120) - _centre(first, 120)).sum(axis=-1)
+        assert np.mean(diff > 60) > 0.05
+        assert _blue_fraction(_centre(later, 60)) > 0.1  # the camera followed
+        assert "t = 12.0" in browser.page_source  # the readout of the running episode
+        urls = _requests(browser)
+        assert urls and all(
+            u.startswith(("http://127.0.0.1:", "ws://127.0.0.1:", "data:", "blob:")) for u in urls
+        ), urls
+    finally:
+        env.close()

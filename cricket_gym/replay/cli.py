@@ -34,6 +34,16 @@ def _seconds(text: str) -> float:
     return x
 
 
+def _speed(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(x) and 0.05 <= x <= 100):
+        raise argparse.ArgumentTypeError(f"must be a speed factor in 0.05-100, got {text}")
+    return x
+
+
 def add_subcommand(sub: Any) -> None:
     """Register ``replay`` on the ``cricket-gym`` parser's subparsers."""
     p = sub.add_parser(
@@ -58,9 +68,7 @@ def add_subcommand(sub: Any) -> None:
     p.add_argument(
         "--max-time", type=_seconds, default=None, metavar="S", help="stop after S seconds"
     )
-    p.add_argument(
-        "--speed", type=_seconds, default=1.0, help="playback speed when Play is pressed"
-    )
+    p.add_argument("--speed", type=_speed, default=1.0, help="playback speed, 0.05-100 (default 1)")
     p.add_argument("--play", action="store_true", help="start playing at once")
     p.set_defaults(func=_replay)
 
