@@ -15,6 +15,8 @@ max_flipper_pitch_rad: 0.8   # largest flipper elevation above the ground; with 
 mounted_tolerance_m: 0.01    # a pair has mounted when the terrain under its trailing track ends is within this of the sensed top level (assumption: 1 cm)
 max_joint_acc_rad_s2: 4.0    # joint acceleration limit of the reconfiguring moves (assumption: quick enough to finish within the trigger distance)
 stall_window_s: 1.5          # stall detection window (assumption: several times the 0.2 s belt/joint settling)
+brace_posture_fl: [0.0, 1.3, -0.5, -0.8]  # tracks spread fore and aft (tips 0.52 m ahead of and behind the body centre), taken before an obstacle the flippers cannot mount: rolling into a 3 h_t riser in the rolling posture tips the robot over backwards, in this one it stalls (measured: `cargo test --test tracks`)
+brace_distance_m: 0.3        # brace when such an obstacle is this far ahead of the front tracks (tuned over 0.3-0.6 m on 1.5-4 h_t risers, `cricket-gym climb`'s rolling sweep: at 0.3 m the tracks meet a 3-4 h_t riser while still spreading and the robot stalls at its foot without touching it with the body; at 0.5-0.6 m the front tracks climb it and the body rests on its edge)
 stall_min_progress_m: 0.01   # stalled: over the window the body neither advanced nor rose by this much (assumption: 1 cm, far below 1.5 s of motion at any useful speed)
 # The posture without internal forces (rust_env/src/locomotion/posture.rs): joint targets offset
 # so the joints carry the least-heat distribution of the weight, corrected from the measured

@@ -9,10 +9,13 @@
 //! - the lowest track friction (0.1 to 0.9 by 0.05) on which the robot stands (no track
 //!   slides 5 mm in 3 s), rolls 1 m on flat ground, and rolls onto a 1 h_t step.
 //!
-//! `cargo run --release --example internal_forces -- [--out DIR] [--quick]`
+//! `cargo run --release --example internal_forces -- [--out DIR] [--quick] [--posture Q]`
 //! prints a table and, with `--out`, writes `DIR/internal_forces.md` and
-//! `DIR/internal_forces.csv`. "without" is `posture.enabled: false` (the joints hold the
-//! posture itself and every belt holds its own speed), "with" is `configs/gait/roll.yaml`.
+//! `DIR/internal_forces.csv`. Three columns: the former rolling posture held as it is
+//! (`posture.enabled: false`: the joints hold the posture itself and every belt holds its own
+//! speed), the rolling posture of `configs/robot/cricket.yaml` (or `--posture a,b,c,d`, fl's
+//! four angles) held as it is, and the same with the posture loop (`configs/gait/roll.yaml`).
+//! `--quick` leaves out the friction sweeps.
 
 use std::fmt::Write as _;
 
@@ -22,6 +25,11 @@ use cricket_env::robot::kinematics::LegKinematics;
 use cricket_env::{RobotConfig, SimConfig, Simulation, TerrainKind};
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
+
+/// The rolling posture of fl before the legs were put under the body (tracks far ahead of and
+/// behind the shoulders): the splayed stance the belts fought. Also `configs/gait/roll.yaml`'s
+/// brace posture.
+const FORMER: [f64; 4] = [0.0, 1.3, -0.5, -0.8];
 
 struct Setup {
     robot: RobotConfig,
@@ -115,7 +123,6 @@ struct Roll {
     success: bool,
     per_m: f64,
     mech_per_m: f64,
-    loads: [f64; 4],
     failure: Option<String>,
 }
 
@@ -123,7 +130,6 @@ fn roll(posture: bool, friction: Option<f64>, rise_ht: f64, dist: f64) -> Roll {
     let r = (|| {
         let st = setup(posture, friction, rise_ht)?;
         let mut sim = Simulation::new(st.robot, st.sim)?;
-        // Mean belt loads over the steady part of a flat roll, from a second run's trace.
         let rep = run_roll(&mut sim, &st.roll, 0.2, dist, 30.0)?;
         let mech = rep.energy.mech_j;
         Ok::<_, cricket_env::Error>((rep, mech))
@@ -133,14 +139,12 @@ fn roll(posture: bool, friction: Option<f64>, rise_ht: f64, dist: f64) -> Roll {
             success: rep.success,
             per_m: rep.energy_per_m,
             mech_per_m: mech / rep.path_m,
-            loads: [f64::NAN; 4],
             failure: rep.failure,
         },
         Err(e) => Roll {
             success: false,
             per_m: f64::NAN,
             mech_per_m: f64::NAN,
-            loads: [f64::NAN; 4],
             failure: Some(e.to_string()),
         },
     }
@@ -157,8 +161,8 @@ fn flat_loads(posture: bool) -> cricket_env::Result<[f64; 4]> {
         let s = c.step(&mut sim)?;
         let x = s.body_pos[0];
         if x > 0.5 {
-            for i in 0..4 {
-                sum[i] += s.track_load_n[i];
+            for (a, l) in sum.iter_mut().zip(&s.track_load_n) {
+                *a += l;
             }
             n += 1.0;
         }
@@ -201,84 +205,80 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map_err(|_| "--posture takes four comma-separated angles (rad)")?;
         POSTURE.with(|p| p.set(Some(q)));
     }
-    let mut md = String::new();
-    let mut csv = String::from("measure,without,with\n");
-    let mut row = |md: &mut String, name: &str, a: String, b: String| {
-        let _ = writeln!(md, "| {name} | {a} | {b} |");
-        let _ = writeln!(csv, "{name},{a},{b}");
-    };
-    md.push_str("| measure | without the posture loop | with it |\n|---|---|---|\n");
-    let (s0, slide0) = stand(false, None)?;
-    let fa0 = FORE_AFT.with(|c| c.get());
-    let (s1, slide1) = stand(true, None)?;
-    let fa1 = FORE_AFT.with(|c| c.get());
+    let chosen = POSTURE.with(|p| p.get());
+    // (label, rolling posture of fl (None: configs/robot/cricket.yaml's), posture loop on)
+    let columns: [(&str, Option<[f64; 4]>, bool); 3] = [
+        (
+            "the former rolling posture [0, 1.3, -0.5, -0.8] held as it is",
+            Some(FORMER),
+            false,
+        ),
+        ("the rolling posture held as it is", chosen, false),
+        ("the rolling posture with the posture loop", chosen, true),
+    ];
     let fmt4 = |v: [f64; 4]| {
         v.iter()
             .map(|x| format!("{x:.3}"))
             .collect::<Vec<_>>()
             .join(" / ")
     };
-    row(
-        &mut md,
-        "standing: tangential/normal force, fl / fr / rl / rr",
-        fmt4(s0),
-        fmt4(s1),
-    );
-    row(
-        &mut md,
-        "standing: fore-aft/normal force (the part the joints and belts set)",
-        fmt4(fa0),
-        fmt4(fa1),
-    );
-    row(
-        &mut md,
-        "standing: largest track slide in 2.5 s (mm)",
-        format!("{:.2}", slide0 * 1e3),
-        format!("{:.2}", slide1 * 1e3),
-    );
-    let (l0, l1) = (flat_loads(false)?, flat_loads(true)?);
-    row(
-        &mut md,
-        "rolling 0.2 m/s, flat: mean belt load fl / fr / rl / rr (N)",
-        fmt4(l0).replace(".000", ""),
-        fmt4(l1),
-    );
-    for rise in [0.0, 0.5, 1.0] {
-        let (a, b) = (roll(false, None, rise, 1.9), roll(true, None, rise, 1.9));
-        let f = |r: &Roll| {
-            if r.success {
-                format!("{:.1} J/m ({:.1} mechanical)", r.per_m, r.mech_per_m)
-            } else {
-                format!("fails: {}", r.failure.clone().unwrap_or_default())
-            }
-        };
-        let name = if rise == 0.0 {
-            "rolling 0.2 m/s, flat: energy per metre".to_string()
+    let fmt_roll = |r: &Roll| {
+        if r.success {
+            format!("{:.1} J/m ({:.1} mechanical)", r.per_m, r.mech_per_m)
         } else {
-            format!("rolling 0.2 m/s over a {rise} h_t step: energy per metre")
-        };
-        row(&mut md, &name, f(&a), f(&b));
-        let _ = (a.loads, b.loads);
-    }
-    if !quick {
-        for (name, test) in [
-            ("lowest friction: stands (no slide over 5 mm)", 0),
-            ("lowest friction: rolls 1 m on flat ground", 1),
-            ("lowest friction: rolls onto a 1 h_t step", 2),
-        ] {
-            let run = |posture: bool| {
-                lowest(|mu| match test {
-                    0 => stand(posture, Some(mu)).is_ok_and(|(_, sl)| sl < 0.005),
-                    1 => roll(posture, Some(mu), 0.0, 1.0).success,
-                    _ => {
-                        let r = roll(posture, Some(mu), 1.0, 1.9);
-                        r.success
-                    }
-                })
-                .map_or("none of 0.1-0.9".to_string(), |m| format!("{m:.2}"))
-            };
-            row(&mut md, name, run(false), run(true));
+            format!("fails: {}", r.failure.clone().unwrap_or_default())
         }
+    };
+    let mut names: Vec<String> = vec![
+        "standing: tangential/normal force, fl / fr / rl / rr".into(),
+        "standing: fore-aft/normal force (the part the joints and belts set)".into(),
+        "standing: largest track slide in 2.5 s (mm)".into(),
+        "rolling 0.2 m/s, flat: mean belt load fl / fr / rl / rr (N)".into(),
+        "rolling 0.2 m/s, flat: energy per metre".into(),
+        "rolling 0.2 m/s over a 0.5 h_t step: energy per metre".into(),
+        "rolling 0.2 m/s over a 1 h_t step: energy per metre".into(),
+    ];
+    if !quick {
+        names.push("lowest friction: stands (no track slides 5 mm)".into());
+        names.push("lowest friction: rolls 1 m on flat ground".into());
+        names.push("lowest friction: rolls onto a 1 h_t step".into());
+    }
+    let mut cells: Vec<Vec<String>> = vec![Vec::new(); names.len()];
+    for (_, posture, on) in columns {
+        POSTURE.with(|p| p.set(posture));
+        let (ratio, slide) = stand(on, None)?;
+        let fore_aft = FORE_AFT.with(|c| c.get());
+        let mut col = vec![
+            fmt4(ratio),
+            fmt4(fore_aft),
+            format!("{:.2}", slide * 1e3),
+            fmt4(flat_loads(on)?),
+        ];
+        for rise in [0.0, 0.5, 1.0] {
+            col.push(fmt_roll(&roll(on, None, rise, 1.9)));
+        }
+        if !quick {
+            for test in 0..3 {
+                let m = lowest(|mu| match test {
+                    0 => stand(on, Some(mu)).is_ok_and(|(_, sl)| sl < 0.005),
+                    1 => roll(on, Some(mu), 0.0, 1.0).success,
+                    _ => roll(on, Some(mu), 1.0, 1.9).success,
+                });
+                col.push(m.map_or("none of 0.1-0.9".to_string(), |m| format!("{m:.2}")));
+            }
+        }
+        for (c, v) in cells.iter_mut().zip(col) {
+            c.push(v);
+        }
+    }
+    let mut md = format!(
+        "| measure | {} |\n|---|---|---|---|\n",
+        columns.map(|c| c.0).join(" | ")
+    );
+    let mut csv = String::from("measure,former_posture_held,posture_held,posture_loop\n");
+    for (name, c) in names.iter().zip(&cells) {
+        let _ = writeln!(md, "| {name} | {} |", c.join(" | "));
+        let _ = writeln!(csv, "{name},{}", c.join(","));
     }
     print!("{md}");
     if let Some(dir) = out {

@@ -113,7 +113,12 @@ impl PostureParams {
                 -1e-12,
                 0.1,
             ),
-            ("posture.max_belt_trim_m_s", p.max_belt_trim_m_s, -1e-12, 1.0),
+            (
+                "posture.max_belt_trim_m_s",
+                p.max_belt_trim_m_s,
+                -1e-12,
+                1.0,
+            ),
         ] {
             in_range(source_name, field, v, lo, hi)?;
         }
@@ -402,7 +407,9 @@ impl PostureController {
                 let contacts = points
                     .iter()
                     .zip(&sol.forces.per_contact)
-                    .map(|((leg, p), f)| (*leg, iso.inverse_transform_point(&(*p).into()).coords, *f))
+                    .map(|((leg, p), f)| {
+                        (*leg, iso.inverse_transform_point(&(*p).into()).coords, *f)
+                    })
                     .collect();
                 self.wanted = Some(Wanted {
                     contacts,

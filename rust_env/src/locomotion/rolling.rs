@@ -64,6 +64,12 @@ pub struct RollParams {
     pub stall_window_s: f64,
     /// Stalled: the body advanced less than this over the window (m).
     pub stall_min_progress_m: f64,
+    /// Posture of the front-left leg (mirrored onto the others) with the tracks spread fore
+    /// and aft, taken when an obstacle the flippers cannot mount comes within
+    /// `brace_distance_m` (rad).
+    pub brace_posture_fl: [f64; 4],
+    /// How far ahead of the front tracks such an obstacle makes the robot brace (m).
+    pub brace_distance_m: f64,
     /// The posture without internal forces and the belts' load sharing
     /// ([`crate::locomotion::posture`]).
     pub posture: PostureParams,
@@ -98,10 +104,30 @@ impl RollParams {
             ("max_joint_acc_rad_s2", p.max_joint_acc_rad_s2, 0.0, 100.0),
             ("stall_window_s", p.stall_window_s, 0.0, 30.0),
             ("stall_min_progress_m", p.stall_min_progress_m, 0.0, 1.0),
+            ("brace_distance_m", p.brace_distance_m, 0.0, 3.0),
         ] {
             in_range(source_name, field, v, lo, hi)?;
         }
         p.posture.validate(source_name)?;
+        for (j, q) in p.brace_posture_fl.iter().enumerate() {
+            in_range(
+                source_name,
+                &format!("brace_posture_fl[{j}]"),
+                *q,
+                -std::f64::consts::TAU,
+                std::f64::consts::TAU,
+            )?;
+        }
+        if p.brace_distance_m > p.lookahead_m {
+            return Err(Error::config(
+                source_name,
+                "brace_distance_m",
+                format!(
+                    "must not exceed lookahead_m ({}), got {}",
+                    p.lookahead_m, p.brace_distance_m
+                ),
+            ));
+        }
         if p.trigger_distance_m >= p.lookahead_m {
             return Err(Error::config(
                 source_name,
@@ -266,6 +292,8 @@ pub struct RollController {
     stalled: bool,
     max_rise_m: f64,
     unmountable: bool,
+    q_brace: [f64; N_JOINTS],
+    braced: bool,
     posture: PostureController,
 }
 
@@ -291,6 +319,11 @@ impl RollController {
         };
         let q_roll = sim.robot_config().initial_posture();
         let posture = PostureController::new(sim.robot_config(), params.posture.clone())?;
+        let q_brace = {
+            let mut r = sim.robot_config().clone();
+            r.initial_posture_fl = params.brace_posture_fl;
+            r.initial_posture()
+        };
         let mut c = RollController {
             params,
             speed: speed_m_s,
@@ -306,6 +339,8 @@ impl RollController {
             stalled: false,
             max_rise_m: 0.0,
             unmountable: false,
+            q_brace,
+            braced: false,
             posture,
         };
         let t = s.time_s;
@@ -363,11 +398,22 @@ impl RollController {
     }
 
     fn rolling_goal(&self, pair: usize) -> [f64; 8] {
+        let q = if self.braced {
+            &self.q_brace
+        } else {
+            &self.q_roll
+        };
         let mut g = [0.0; 8];
         for (i, &leg) in PAIRS[pair].iter().enumerate() {
-            g[i * 4..i * 4 + 4].copy_from_slice(&self.q_roll[leg * 4..leg * 4 + 4]);
+            g[i * 4..i * 4 + 4].copy_from_slice(&q[leg * 4..leg * 4 + 4]);
         }
         g
+    }
+
+    /// Whether the tracks were spread into the brace posture for an obstacle ahead that the
+    /// flippers cannot mount.
+    pub fn braced(&self) -> bool {
+        self.braced
     }
 
     /// Start a quintic move of a pair's joints from where their targets are now (with their
@@ -519,6 +565,22 @@ impl RollController {
                     let Some((dist, rise, top)) = found else {
                         continue;
                     };
+                    if pair == 0
+                        && !self.braced
+                        && rise > self.max_mountable_rise_m()
+                        && dist <= self.params.brace_distance_m
+                    {
+                        // An obstacle the flippers cannot mount: spread the tracks fore and
+                        // aft before meeting it, so that rolling into it (and stalling) does
+                        // not tip the robot over backwards.
+                        self.braced = true;
+                        for p in 0..2 {
+                            if self.modes[p] == PairMode::Rolling {
+                                let g = self.rolling_goal(p);
+                                self.set_goal(p, g, t)?;
+                            }
+                        }
+                    }
                     if dist > self.params.trigger_distance_m {
                         continue;
                     }
@@ -589,7 +651,7 @@ impl RollController {
         // The joints set each track's normal load and centre of pressure; driven belts own
         // the force along their motion, which they share (`share_belt_loads`); standing,
         // the joints hold the fore-aft forces too. A pair in flipper mode or still moving is
-        // left alone.
+        // left alone, and so is every leg once braced against an obstacle.
         let ignore: [[Option<Vector3<f64>>; 2]; 4] = std::array::from_fn(|leg| {
             let f = self.legs[leg].frames(&leg_q(&s.q, leg));
             let belt = iso.rotation * (f[4].rotation * Vector3::x());
@@ -598,14 +660,15 @@ impl RollController {
         });
         let active: [bool; 4] = std::array::from_fn(|leg| {
             let pair = leg / 2;
-            self.modes[pair] == PairMode::Rolling
+            !self.braced
+                && self.modes[pair] == PairMode::Rolling
                 && self.moves[pair]
                     .as_ref()
                     .is_none_or(|m| t - m.t0 >= m.traj.duration_s())
         });
         let q = self.posture.targets(&self.targets, s, &active, &ignore);
         let p = &self.params.posture;
-        let speeds = if p.enabled && driven {
+        let speeds = if p.enabled && driven && !self.braced {
             share_belt_loads(
                 &[self.speed; 4],
                 s,
