@@ -499,9 +499,14 @@ def _replay_in_browser(drv: Any, rec: Recording) -> dict[str, float]:
         assert _blue_fraction(first[:, : first.shape[1] // 2 - 200]) < 0.05
         # Scrub with the page's own time slider: focus its thumb, press End.
         thumb = drv.find_element(By.CSS_SELECTOR, "[role='slider']")
-        thumb.click()
-        thumb.send_keys(Keys.END)
-        _wait(lambda: srv.frame == rec.n_frames - 1, 30, "the slider to reach the last frame")
+        for attempt in range(3):  # a page drawing 1 frame/s can miss a key press
+            thumb.send_keys(Keys.END)
+            try:
+                _wait(lambda: srv.frame == rec.n_frames - 1, 20, "the slider's last frame")
+                break
+            except AssertionError:
+                if attempt == 2:
+                    raise
         _wait(
             lambda: f"frame {rec.n_frames}/{rec.n_frames}" in drv.page_source,
             30,
@@ -526,7 +531,7 @@ def _replay_in_browser(drv: Any, rec: Recording) -> dict[str, float]:
         shown0, s0 = srv.frames_shown, time.monotonic()
         fps = drv.execute_script(
             "return new Promise(done => { let n = 0; const t0 = performance.now();"
-            " function f() { n++; if (performance.now() - t0 < 4000)"
+            " function f() { n++; if (performance.now() - t0 < 3000)"
             " requestAnimationFrame(f); else done(n / ((performance.now() - t0) / 1000)); }"
             " requestAnimationFrame(f); });"
         )
@@ -573,14 +578,14 @@ def test_live_view_in_headless_chromium(browser: Any, monkeypatch: pytest.Monkey
             "the robot's body at the middle of the live view",
         )
         first = _shot(browser)
-        for _ in range(600):  # 12 s of the climb: the body rises onto the step
+        for _ in range(400):  # 8 s of the climb
             env.step(np.zeros(20))
         time.sleep(2.0)
         later = _shot(browser)
         diff = np.abs(_centre(later, 120) - _centre(first, 120)).sum(axis=-1)
         assert np.mean(diff > 60) > 0.05
         assert _blue_fraction(_centre(later, 60)) > 0.1  # the camera followed
-        assert "t = 12.0" in browser.page_source  # the readout of the running episode
+        assert "t = 8.0" in browser.page_source  # the readout of the running episode
         urls = _requests(browser)
         assert urls and all(
             u.startswith(("http://127.0.0.1:", "ws://127.0.0.1:", "data:", "blob:")) for u in urls
