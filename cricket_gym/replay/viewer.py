@@ -129,7 +129,6 @@ class RobotScene:
         link_names: Sequence[str],
         track_links: Sequence[str],
         terrain: npt.NDArray[np.float64],
-        pulley_radius_m: float = 0.05,
     ) -> None:
         self.server = server
         scene = server.scene
@@ -216,7 +215,6 @@ class RobotScene:
                 point_shape="circle",
             )
         self._belt_offset = np.zeros(len(self._track_links))
-        self._pulley_r = pulley_radius_m
         self._com = scene.add_icosphere("/com", radius=0.03, color=COM)
         self._com_ground = scene.add_icosphere("/com_ground", radius=0.02, color=(0, 0, 0))
         self._com_line = scene.add_line_segments(
@@ -385,16 +383,6 @@ class _Charts:
             handle.data = self._data(ys, lo, hi, t_now)
 
 
-def _pulley_radius(robot_yaml: str) -> float:
-    try:
-        import yaml
-
-        tracks = yaml.safe_load(robot_yaml).get("tracks", {})
-        return float(next(iter(tracks.values()))["pulley_radius_m"])
-    except Exception:  # noqa: BLE001  (the marks only look right with it; 5 cm otherwise)
-        return 0.05
-
-
 class ReplayServer:
     """Serves a recording on http://127.0.0.1:``port``/ (``port`` 0: any free port; a busy
     port: the next free one) with a timeline and synchronised charts.
@@ -423,7 +411,6 @@ class ReplayServer:
             r.link_names,
             r.meta.get("track_links", [f"{leg}_link4" for leg in LEGS]),
             r.terrain,
-            _pulley_radius(r.robot_yaml),
         )
         t = r.time_s
         self.t0, self.t1 = float(t[0]), float(t[-1])
