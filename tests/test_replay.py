@@ -165,6 +165,9 @@ def test_mode_switch_course_has_one_row_per_decision(course: Recording) -> None:
     assert not m["actuator_log_covers_steps"]
     assert course.get("leg_energy_j") is None and course.get("leg_power_w") is not None
     assert course["energy_j"][-1] > course["energy_j"][1] > 0
+    # Total power is each decision's energy over its second, so it adds up to the total.
+    dt = np.diff(course.time_s, prepend=course.time_s[0])
+    assert (course["power_w"] * dt).sum() == pytest.approx(course["energy_j"][-1], rel=1e-6)
     # Belt speeds from the track motors' pulley speed: about 0.2 m/s while rolling.
     rolling = course["info_mode"] == 0
     assert np.median(np.abs(course["belt_speed_m_s"][rolling][1:])) == pytest.approx(0.2, abs=0.05)

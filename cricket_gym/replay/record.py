@@ -15,7 +15,8 @@ row per environment step (row 0 is the reset) of
 - ``track_contact`` (T, 4); ``contact_points`` (T, K, 3) and ``contact_track`` (T, K), NaN and
   -1 past each row's points; ``support_polygon`` (T, P, 2), the convex hull of the contact
   points seen from above, NaN-padded; ``com`` (T, 3); ``stability_margin_m`` (T,);
-- ``power_w``, ``energy_j``, ``energy_mech_j``, ``energy_heat_j`` (T,); with the actuator log
+- ``power_w`` (each step's energy over its duration), ``energy_j``, ``energy_mech_j``,
+  ``energy_heat_j`` (T,); with the actuator log
   (``config={"log_actuators": True}``, which :func:`record_episode` and the command line
   switch on): ``joint_tau_nm``, ``joint_power_w`` (mechanical + heat, eqs. 3-8) (T, 16),
   ``track_tau_nm``, ``track_power_w`` (T, 4), ``leg_power_w`` (T, 4: a leg's four joints and
@@ -499,7 +500,14 @@ class EpisodeRecorder:
             for key in self._info_keys
         }
         time_s = np.array([r["time_s"] for r in rows], dtype=np.float64)
-        step_j = info.get("step_energy_j", np.zeros(n))
+        # The energy spent in each step over its duration: a step of the mode switch or the
+        # gait tuning spans many control periods, whose info's step_energy_j is the last one's.
+        energy = info.get("energy_j")
+        step_j = (
+            np.diff(energy, prepend=energy[0])
+            if energy is not None
+            else info.get("step_energy_j", np.zeros(n))
+        )
         dt = np.diff(time_s, prepend=time_s[0])
         power = np.divide(step_j, dt, out=np.zeros(n), where=dt > 0)
         n_act = max((r["action"].size for r in rows if r["action"] is not None), default=0)
