@@ -408,21 +408,36 @@ def _run_fig7_rule(config: dict, seed: int, steps: int) -> tuple[int, bool, list
     return n, terminated, infos
 
 
+def _block_course(rise_ht: float) -> dict[str, float]:
+    """A course of flat ground and one 3 m deep block of ``rise_ht`` h_t (goal on it)."""
+    return {
+        "min_height_ht": rise_ht,
+        "max_height_ht": rise_ht,
+        "stairs_probability": 0.0,
+        "length_m": 6.0,
+        "min_depth_m": 3.0,
+        "max_depth_m": 3.0,
+    }
+
+
 def test_a_failed_climb_in_the_walking_mode_ends_the_mode_switch_episode() -> None:
-    # Course 10000 rolls about 3.7 m to a block of about 3.5 h_t, beyond the scripted gait;
-    # the Fig. 7 rule walks there and the climb gives up. The episode then ends as a
-    # failure; with terminate_on_gait_failure off the robot holds still (and the walk,
-    # measured in progress, never ends before the 150 s limit).
-    n, terminated, infos = _run_fig7_rule({}, 10000, 150)
+    # A course of flat ground and a 3.5 h_t block, beyond the scripted gait: the Fig. 7 rule
+    # rolls to it, stalls, walks and the climb gives up. The episode then ends as a failure;
+    # with terminate_on_gait_failure off the robot holds still (and the walk, measured in
+    # progress, never ends before the 150 s limit).
+    block = {"course": _block_course(3.5)}
+    n, terminated, infos = _run_fig7_rule(block, 1, 150)
     info = infos[-1]
     assert terminated, info
     assert not info["success"]
     assert info["termination"] == "gait_failure"
     assert "climb" in info["gait_failure"]
     assert info["mode"] == 1.0 and info["switches"] >= 1
-    assert info["time_s"] < 100.0, info  # 66 s: the climb gets to its Phase 3
+    assert info["time_s"] < 100.0, info  # 49 s: the climb cannot reach its first foothold
 
-    held, terminated, infos = _run_fig7_rule({"terminate_on_gait_failure": False}, 10000, n + 20)
+    held, terminated, infos = _run_fig7_rule(
+        {**block, "terminate_on_gait_failure": False}, 1, n + 20
+    )
     info = infos[-1]
     assert held == n + 20 and not terminated, info
     assert "climb" in info["gait_failure"]
@@ -438,15 +453,7 @@ def test_the_fig7_rule_rolls_walks_over_a_block_until_it_is_cleared_and_rolls_on
     # tracks on the block (obstacle_cleared), and rolls again to the goal: two switches, no
     # chattering. 3 h_t is not among the rises: those climbs fail in Phase 3 or end in body
     # contact.
-    course = {
-        "min_height_ht": rise_ht,
-        "max_height_ht": rise_ht,
-        "stairs_probability": 0.0,
-        "length_m": 6.0,
-        "min_depth_m": 3.0,
-        "max_depth_m": 3.0,
-    }
-    _, terminated, infos = _run_fig7_rule({"course": course}, 1, 150)
+    _, terminated, infos = _run_fig7_rule({"course": _block_course(rise_ht)}, 1, 150)
     info = infos[-1]
     modes = [int(i["mode"]) for i in infos]
     cleared = [bool(i["obstacle_cleared"]) for i in infos]

@@ -1094,6 +1094,8 @@ fn back_off(
     }
     let x0 = sim.state().body_pos[0];
     let mut rc = RollController::new(sim, params.clone(), -speed_m_s)?;
+    // Back off in the brace posture (tracks spread), the one the roll met the obstacle in.
+    rc.brace(sim)?;
     let steps = (BACK_OFF_MAX_M / speed_m_s / sw.dt).ceil() as usize * 2;
     for _ in 0..steps {
         let (q, v) = rc.targets(sim)?;

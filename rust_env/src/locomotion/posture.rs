@@ -233,9 +233,8 @@ impl PostureController {
             return *q_d;
         }
         let iso = body_iso(s);
-        let loaded: [bool; N_TRACKS] = std::array::from_fn(|leg| {
-            s.track_normal_n[leg] > self.params.min_normal_n && s.track_cop_m[leg][0].is_finite()
-        });
+        let loaded: [bool; N_TRACKS] =
+            std::array::from_fn(|leg| s.track_normal_n[leg] > self.params.min_normal_n);
         let points = self.reduced_contacts(s, &iso, &loaded);
         if self.needs_solve(&points, &loaded, &iso) {
             self.solve(s, &iso, &points, &loaded);

@@ -416,6 +416,21 @@ impl RollController {
         self.braced
     }
 
+    /// Spread the tracks into the brace posture now (as for an obstacle the flippers cannot
+    /// mount), with the posture loop and belt sharing off: for rolling back from such an
+    /// obstacle, where the walking gait starts.
+    pub fn brace(&mut self, sim: &Simulation) -> Result<()> {
+        self.braced = true;
+        let t = sim.state().time_s;
+        for pair in 0..2 {
+            if self.modes[pair] == PairMode::Rolling {
+                let g = self.rolling_goal(pair);
+                self.set_goal(pair, g, t)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Start a quintic move of a pair's joints from where their targets are now (with their
     /// current speed) to `goal`, at rest, under the acceleration limit.
     fn set_goal(&mut self, pair: usize, goal: [f64; 8], t: f64) -> Result<()> {
@@ -573,13 +588,7 @@ impl RollController {
                         // An obstacle the flippers cannot mount: spread the tracks fore and
                         // aft before meeting it, so that rolling into it (and stalling) does
                         // not tip the robot over backwards.
-                        self.braced = true;
-                        for p in 0..2 {
-                            if self.modes[p] == PairMode::Rolling {
-                                let g = self.rolling_goal(p);
-                                self.set_goal(p, g, t)?;
-                            }
-                        }
+                        self.brace(sim)?;
                     }
                     if dist > self.params.trigger_distance_m {
                         continue;

@@ -174,7 +174,8 @@ pub struct State {
     /// mean over the last control period.
     pub track_force_n: [[f64; 3]; N_TRACKS],
     /// Each track's centre of pressure over the last control period: its contact points
-    /// weighted by their normal force (world, m); NaN for a track that carried nothing.
+    /// weighted by their normal force (world, m); zeros for a track that carried nothing
+    /// (`track_normal_n` 0).
     pub track_cop_m: [[f64; 3]; N_TRACKS],
     /// Whether each track touches the terrain.
     pub track_contact: [bool; N_TRACKS],
@@ -1007,7 +1008,7 @@ impl Simulation {
             self.state.track_cop_m[i] = if f.normal_n > 0.0 {
                 f.pressure_moment.map(|v| v / f.normal_n)
             } else {
-                [f64::NAN; 3]
+                [0.0; 3]
             };
         }
         self.state.steps += 1;

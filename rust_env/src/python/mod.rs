@@ -211,7 +211,7 @@ impl PySimulation {
     ///
     /// The dict holds: time_s, steps, q, qd, tau, q_target, gravity_torque_nm, track_speed, track_command,
     /// track_tau, track_omega, track_load_n, track_normal_n, track_friction_n (4×3),
-    /// track_force_n (4×3, normal plus friction), track_cop_m (4×3, centre of pressure, NaN
+    /// track_force_n (4×3, normal plus friction), track_cop_m (4×3, centre of pressure, zeros
     /// for an unloaded track), track_contact (bool array), contact_points (N x 3), body_pos, body_quat (w, x, y, z), body_linvel, body_angvel,
     /// gravity_body, com, stability_margin_m, body_contact, link_contact, max_penetration_m,
     /// max_joint_separation_m, height_scan, height_above_terrain_m, energy (dict) and
