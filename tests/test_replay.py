@@ -153,6 +153,46 @@ def test_contacts_support_polygon_and_margin(climb: Recording) -> None:
     assert inside and all(inside)
 
 
+def _static_rows(rec: Recording) -> np.ndarray:
+    """The rows where the COM's vertical acceleration is under 0.5 m/s² (5 % of g)."""
+    z = rec["com"][:, 2].astype(np.float64)
+    az = np.abs(z[2:] - 2 * z[1:-1] + z[:-2]) / np.diff(rec.time_s)[1:] ** 2
+    return 1 + np.flatnonzero(az < 0.5)
+
+
+def test_contact_forces_carry_the_weight(climb: Recording) -> None:
+    from cricket_gym.replay.viewer import FORCE_MIN_N
+
+    force = climb["track_force_n"].astype(np.float64)
+    cop = climb["track_cop_m"].astype(np.float64)
+    n = climb.n_frames
+    assert force.shape == (n, 4, 3) and cop.shape == (n, 4, 3)
+    assert np.isfinite(force).all() and np.isfinite(cop).all()
+    mass = sum(float(m) for m in re.findall(r'<mass value="([^"]+)"', climb.urdf))
+    assert mass == pytest.approx(22.6)
+    # On static frames the loaded tracks' vertical forces carry the weight.
+    static = _static_rows(climb)
+    assert len(static) > n // 2
+    loaded = np.linalg.norm(force, axis=2) >= FORCE_MIN_N
+    fz = np.where(loaded, force[..., 2], 0.0)[static].sum(axis=1)
+    assert np.abs(fz / (mass * 9.81) - 1).max() < 0.15
+    # The terrain pushes: upward on every loaded track. The gait lifts each track at some
+    # point; a track that carried nothing has zero force and its centre of pressure zeros.
+    assert np.all(force[..., 2][loaded] > 0)
+    unloaded = np.all(force == 0, axis=2)
+    assert unloaded[1:].any(axis=0).all()
+    assert np.all(cop[unloaded] == 0)
+    # A loaded track's centre of pressure is where its contact points are.
+    pts, which = climb["contact_points"], climb["contact_track"]
+    dist = [
+        np.linalg.norm(pts[i][which[i] == k] - cop[i, k], axis=1).min()
+        for i in range(1, n, 10)
+        for k in range(4)
+        if loaded[i, k] and (which[i] == k).any()
+    ]
+    assert len(dist) > 100 and np.median(dist) < 0.01
+
+
 def test_mode_switch_course_has_one_row_per_decision(course: Recording) -> None:
     m = course.meta
     assert m["env_id"] == MODE and m["complete"]
@@ -165,6 +205,7 @@ def test_mode_switch_course_has_one_row_per_decision(course: Recording) -> None:
     assert not m["actuator_log_covers_steps"]
     assert course.get("leg_energy_j") is None and course.get("leg_power_w") is not None
     assert course["energy_j"][-1] > course["energy_j"][1] > 0
+    assert np.isfinite(course["track_force_n"]).all() and np.isfinite(course["track_cop_m"]).all()
     # Total power is each decision's energy over its second, so it adds up to the total.
     dt = np.diff(course.time_s, prepend=course.time_s[0])
     assert (course["power_w"] * dt).sum() == pytest.approx(course["energy_j"][-1], rel=1e-6)
@@ -175,7 +216,7 @@ def test_mode_switch_course_has_one_row_per_decision(course: Recording) -> None:
 
 def test_size_per_simulated_minute(climb_file: Path, climb: Recording) -> None:
     per_minute = climb_file.stat().st_size / (climb.duration_s / 60)
-    assert per_minute < 5e6  # measured 3.1 MB (docs/replay.md)
+    assert per_minute < 5e6  # measured 3.3 MB (docs/replay.md)
 
 
 # --------------------------------------------------------------------------------------
@@ -272,6 +313,8 @@ def test_bad_recordings_are_refused_by_name(tmp_path: Path, climb_file: Path) ->
         load_recording(other)
     for change, pattern in (
         ({"version": 99}, "format version 99"),
+        ({"version": 1}, "format version 1, this cricket-gym reads version 2"),
+        ({"drop": "track_force_n"}, r"missing \['track_force_n'\]"),
         ({"format": "something"}, "meta.format"),
         ({"drop": "link_pos"}, r"missing \['link_pos'\]"),
         ({"rows": 5}, r"com has shape \(5, 3\)"),
@@ -344,6 +387,42 @@ def test_replay_server_serves_on_loopback_and_stops(climb: Recording) -> None:
     assert {t for t in threading.enumerate() if t.is_alive()} <= before
 
 
+def test_force_arrows_in_the_replay_scene(climb: Recording) -> None:
+    from cricket_gym.replay.viewer import FORCE_MIN_N, FORCE_SCALE_M_PER_N, ReplayServer
+
+    force = climb["track_force_n"].astype(np.float64)
+    cop = climb["track_cop_m"].astype(np.float64)
+    loaded = np.linalg.norm(force, axis=2) >= FORCE_MIN_N
+    # A static row with one track lifted (no force at all), and the reset (all four down).
+    static = _static_rows(climb)
+    lifted = static[(loaded[static].sum(axis=1) == 3) & (force[static] == 0).all(2).any(1)]
+    frames = [int(lifted[0]), 0]
+    srv = ReplayServer(climb, port=0)
+    try:
+        arrows = srv.scene.force_arrows
+        links = climb.meta["track_links"]
+        assert [a.name for a in arrows] == [f"/contact_forces/{link}" for link in links]
+        for i in frames:
+            assert loaded[i].sum() == (3 if i else 4)
+            srv.seek(float(climb.time_s[i] - climb.time_s[0]))
+            deadline = time.monotonic() + 5
+            while srv.frame != i and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert srv.frame == i
+            assert [a.visible for a in arrows] == loaded[i].tolist()
+            for k in np.flatnonzero(loaded[i]):
+                start, end = np.asarray(arrows[k].points, dtype=np.float64)[0]
+                assert np.allclose(start, cop[i, k], atol=1e-5)
+                assert np.allclose(end - start, force[i, k] / 200.0, atol=1e-5)
+                assert end[2] > start[2] + 0.02  # the terrain pushes the track up
+            # 1 m per 200 N (docs/replay.md): the arrows' heights add up to the weight.
+            assert FORCE_SCALE_M_PER_N == 1 / 200
+            height = sum(float(np.ptp(np.asarray(a.points)[0, :, 2])) for a in arrows if a.visible)
+            assert height * 200 == pytest.approx(22.6 * 9.81, rel=0.15)
+    finally:
+        srv.close()
+
+
 def test_live_view_starts_on_first_render_and_stops_at_close(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -361,6 +440,10 @@ def test_live_view_starts_on_first_render_and_stops_at_close(
         for _ in range(50):
             env.step(np.zeros(20))
         assert not np.allclose(live.viewer.scene.body_pos, body0)
+        # The force arrows of the tracks on the ground carry the weight (1 m per 200 N).
+        arrows = [a for a in live.viewer.scene.force_arrows if a.visible]
+        lengths = [float(np.diff(np.asarray(a.points)[0], axis=0)[0, 2]) for a in arrows]
+        assert len(arrows) >= 3 and sum(lengths) * 200 == pytest.approx(22.6 * 9.81, rel=0.15)
         url = live.url
     finally:
         env.close()

@@ -14,7 +14,10 @@ row per environment step (row 0 is the reset) of
   task), else the track motors' pulley speed times the pulley radius (actuator log), else NaN;
 - ``track_contact`` (T, 4); ``contact_points`` (T, K, 3) and ``contact_track`` (T, K), NaN and
   -1 past each row's points; ``support_polygon`` (T, P, 2), the convex hull of the contact
-  points seen from above, NaN-padded; ``com`` (T, 3); ``stability_margin_m`` (T,);
+  points seen from above, NaN-padded; ``track_force_n`` (T, 4, 3), each track's contact
+  force (normal plus friction, world N, the mean over the step's last control period) and
+  ``track_cop_m`` (T, 4, 3), its centre of pressure (world m; zeros for an unloaded track);
+  ``com`` (T, 3); ``stability_margin_m`` (T,);
 - ``power_w`` (each step's energy over its duration), ``energy_j``, ``energy_mech_j``,
   ``energy_heat_j`` (T,); with the actuator log
   (``config={"log_actuators": True}``, which :func:`record_episode` and the command line
@@ -62,7 +65,7 @@ __all__ = [
 ]
 
 FORMAT = "cricket-gym-recording"
-VERSION = 1
+VERSION = 2
 
 Policy = Callable[[npt.NDArray[np.float32], Mapping[str, Any]], Any]
 
@@ -82,6 +85,8 @@ REQUIRED: dict[str, int] = {
     "track_contact": 2,
     "contact_points": 3,
     "contact_track": 2,
+    "track_force_n": 3,
+    "track_cop_m": 3,
     "support_polygon": 3,
     "com": 2,
     "stability_margin_m": 1,
@@ -205,7 +210,7 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
             f"recording {p}: not a readable cricket-gym recording (expected a compressed NumPy "
             f".npz archive written by `--record FILE` or RecordEpisode; {type(e).__name__}: {e})"
         ) from None
-    missing = [k for k in (*_TEXT, "terrain", *REQUIRED) if k not in data]
+    missing = [k for k in (*_TEXT, "terrain") if k not in data]
     if missing:
         raise RecordingError(f"recording {p}: not a cricket-gym recording: missing {missing}")
     try:
@@ -219,6 +224,9 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
             f"recording {p}: format version {meta.get('version')!r}, this cricket-gym reads "
             f"version {VERSION}"
         )
+    missing = [k for k in REQUIRED if k not in data]
+    if missing:
+        raise RecordingError(f"recording {p}: not a cricket-gym recording: missing {missing}")
     arrays = {k: v for k, v in data.items() if k not in (*_TEXT, "terrain")}
     n = arrays["time_s"].shape[0] if arrays["time_s"].ndim == 1 else -1
     if n < 1:
@@ -397,6 +405,8 @@ class EpisodeRecorder:
             "com": np.asarray(d["com"], dtype=np.float64),
             "contact_points": np.asarray(d["contact_points"], dtype=np.float64).reshape(-1, 3),
             "track_contact": np.asarray(d["track_contact"], dtype=bool),
+            "track_force_n": np.asarray(d["track_force_n"], dtype=np.float64).reshape(-1, 3),
+            "track_cop_m": np.asarray(d["track_cop_m"], dtype=np.float64).reshape(-1, 3),
             "stability_margin_m": float(d["stability_margin_m"]),
             "reward": float(reward),
             "obs": np.asarray(obs, dtype=np.float32).ravel(),
@@ -523,6 +533,8 @@ class EpisodeRecorder:
             "track_contact": np.stack([r["track_contact"] for r in rows]),
             "contact_points": pts,
             "contact_track": which,
+            "track_force_n": np.stack([r["track_force_n"] for r in rows]).astype(np.float32),
+            "track_cop_m": np.stack([r["track_cop_m"] for r in rows]).astype(np.float32),
             "support_polygon": hull,
             "com": np.stack([r["com"] for r in rows]).astype(np.float32),
             "stability_margin_m": np.array([r["stability_margin_m"] for r in rows]),

@@ -10,8 +10,9 @@ GUI widgets. The servers here bind 127.0.0.1 only, and viser's client needs noth
 outside (its fonts, icons and environment maps are inside the package).
 
 :class:`RobotScene` draws one state (terrain boxes, the links' URDF collision shapes, the
-belts' marks moving at the belt speed, the contact points, the COM and its projection, the
-support polygon coloured by the stability margin). :class:`ReplayServer` plays a
+belts' marks moving at the belt speed, the contact points, one arrow per loaded track for its
+contact force, the COM and its projection, the support polygon coloured by the stability
+margin). :class:`ReplayServer` plays a
 :class:`~cricket_gym.replay.record.Recording` with a timeline (play, pause, speed, a time
 slider to scrub) and charts that follow it (power and cumulative energy per leg, the
 stability margin, the gait phase and the reward terms). :class:`LiveViewer` shows an
@@ -49,6 +50,7 @@ FLOOR = (201, 194, 184)
 FLOOR_MARK = (120, 114, 106)
 COM = (255, 214, 0)
 CONTACT = (123, 31, 162)
+FORCE = (214, 0, 110)
 STABLE = (44, 160, 44)
 UNSTABLE = (214, 39, 40)
 LEG_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
@@ -57,6 +59,10 @@ LEG_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
 CAMERA_OFFSET = np.array([-1.3, -1.5, 0.9])
 _BELT_MARKS = 14  # marks per belt loop
 _PLOT_POINTS = 400  # the charts show at most this many points (the episode, downsampled)
+#: Force arrows: metres of arrow per newton (1 m per 200 N: a quarter of the robot's weight,
+#: 55 N, is a 0.28 m arrow), and the least force (N) a track must carry to get one.
+FORCE_SCALE_M_PER_N = 1.0 / 200.0
+FORCE_MIN_N = 1.0
 GUI_PERIOD_S = 0.5  # while playing, the panel (readout, slider, charts) follows this often
 
 
@@ -238,6 +244,20 @@ class RobotScene:
             thickness=4.0,
             thickness_units="screen",
         )
+        # One arrow per track, from its centre of pressure along its contact force, hidden
+        # while the track carries less than FORCE_MIN_N.
+        self.force_arrows: list[Any] = [
+            scene.add_arrows(
+                f"/contact_forces/{link}",
+                points=np.zeros((1, 2, 3), dtype=np.float32),
+                colors=FORCE,
+                shaft_radius=0.008,
+                head_radius=0.02,
+                head_length=0.04,
+                visible=False,
+            )
+            for link in self._track_links
+        ]
         self._contact_state = [None] * len(self._track_links)
         self.body_pos = np.zeros(3)
 
@@ -250,10 +270,13 @@ class RobotScene:
         track_contact: npt.ArrayLike,
         margin: float,
         belt_offset_m: npt.ArrayLike | None = None,
+        track_force_n: npt.ArrayLike | None = None,
+        track_cop_m: npt.ArrayLike | None = None,
     ) -> None:
         """Show one state: link poses (L, 3)/(L, 4 w x y z) in ``link_names`` order, the COM,
         contact points (k, 3; NaN rows are ignored), each track's contact flag, the
-        stability margin and each belt's travel so far (m)."""
+        stability margin, each belt's travel so far (m), and each track's contact force
+        (4, 3; N) and centre of pressure (4, 3; m) for the force arrows (none without them)."""
         pos = np.asarray(link_pos, dtype=np.float64)
         quat = np.asarray(link_quat, dtype=np.float64)
         pts = np.asarray(contact_points, dtype=np.float64).reshape(-1, 3)
@@ -294,6 +317,23 @@ class RobotScene:
             self._polygon.colors = np.broadcast_to(
                 np.array(_margin_colour(margin), dtype=np.uint8), segs.shape
             ).copy()
+            self._show_forces(track_force_n, track_cop_m)
+
+    def _show_forces(self, force: npt.ArrayLike | None, cop: npt.ArrayLike | None) -> None:
+        """Each track's arrow from its centre of pressure along its force, scaled by
+        :data:`FORCE_SCALE_M_PER_N`; hidden below :data:`FORCE_MIN_N` (or with no data)."""
+        n = len(self.force_arrows)
+        nan = np.full((n, 3), np.nan)
+        f = nan if force is None else np.asarray(force, dtype=np.float64).reshape(-1, 3)
+        p = nan if cop is None else np.asarray(cop, dtype=np.float64).reshape(-1, 3)
+        for k, arrow in enumerate(self.force_arrows):
+            fk, pk = f[k], p[k]
+            loaded = bool(np.isfinite(fk).all() and np.isfinite(pk).all())
+            loaded = loaded and float(np.linalg.norm(fk)) >= FORCE_MIN_N
+            if loaded:
+                arrow.points = np.array([[pk, pk + fk * FORCE_SCALE_M_PER_N]], dtype=np.float32)
+            if arrow.visible != loaded:
+                arrow.visible = loaded
 
     def follow(self, previous_body: npt.NDArray[np.float64]) -> None:
         """Move every browser's camera by the body's displacement since ``previous_body``
@@ -567,6 +607,8 @@ class ReplayServer:
             r["track_contact"][i],
             float(r["stability_margin_m"][i]),
             self._belt_travel[i],
+            r["track_force_n"][i],
+            r["track_cop_m"][i],
         )
         if self._follow and self._shown >= 0:
             self.scene.follow(previous)
@@ -747,6 +789,8 @@ class LiveViewer:
             data["track_contact"],
             float(data["stability_margin_m"]),
             self._belt,
+            data.get("track_force_n"),
+            data.get("track_cop_m"),
         )
         if self._follow_cb.value:
             self.scene.follow(previous)

@@ -86,6 +86,12 @@ pub struct RenderData {
     pub contact_points: Vec<[f64; 3]>,
     /// Whether each track touches.
     pub track_contact: [bool; 4],
+    /// Each track's contact force, normal plus friction (world, N), mean over the last
+    /// control period.
+    pub track_force_n: [[f64; 3]; 4],
+    /// Each track's centre of pressure over the last control period (world, m); zeros for a
+    /// track that carried nothing.
+    pub track_cop_m: [[f64; 3]; 4],
     /// Static stability margin (m).
     pub stability_margin_m: f64,
     /// Simulated time (s).
@@ -113,6 +119,8 @@ impl RenderData {
             com: s.com,
             contact_points: s.contact_points.clone(),
             track_contact: s.track_contact,
+            track_force_n: s.track_force_n,
+            track_cop_m: s.track_cop_m,
             stability_margin_m: s.stability_margin_m,
             time_s: s.time_s,
         }

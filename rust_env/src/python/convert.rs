@@ -11,7 +11,10 @@ use crate::{Error, State};
 use super::errors::{to_py_err, ErrorKind};
 
 /// An (n, 3) float64 array from n rows of 3.
-fn rows3<'py>(py: Python<'py>, rows: &[[f64; 3]]) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+pub(super) fn rows3<'py>(
+    py: Python<'py>,
+    rows: &[[f64; 3]],
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let flat: Vec<f64> = rows.iter().flatten().copied().collect();
     PyArray1::from_vec(py, flat).reshape([rows.len(), 3])
 }

@@ -9,6 +9,7 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+use super::convert::rows3;
 use super::errors::{to_py_err, ErrorKind};
 use super::guarded;
 use crate::env::{obs_names, ActionSpace, BatchEnv, Info, RenderData, Reset, StepOut, Task};
@@ -336,8 +337,9 @@ impl PyBatchEnv {
     }
 
     /// What to draw for environment `index`: link_poses [(name, pos, quat)], terrain_boxes
-    /// [{min, max, friction}], com, contact_points (k × 3), track_contact, stability_margin_m,
-    /// time_s.
+    /// [{min, max, friction}], com, contact_points (k × 3), track_contact, track_force_n (4 × 3,
+    /// world N, normal plus friction, mean over the last control period), track_cop_m (4 × 3,
+    /// centre of pressure, zeros for an unloaded track), stability_margin_m, time_s.
     #[pyo3(signature = (index=0))]
     fn render_data<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         let d: RenderData = self.with(py, move |e| e.render_data(index))?;
@@ -365,6 +367,8 @@ impl PyBatchEnv {
         let pts = PyArray1::from_slice(py, &flat).reshape([d.contact_points.len(), 3])?;
         out.set_item("contact_points", pts)?;
         out.set_item("track_contact", PyArray1::from_slice(py, &d.track_contact))?;
+        out.set_item("track_force_n", rows3(py, &d.track_force_n)?)?;
+        out.set_item("track_cop_m", rows3(py, &d.track_cop_m)?)?;
         out.set_item("stability_margin_m", d.stability_margin_m)?;
         out.set_item("time_s", d.time_s)?;
         Ok(out)
