@@ -3,13 +3,19 @@
 Every Ray process these tests start binds 127.0.0.1 only (checked from the listening sockets
 of the processes, in /proc), sends no usage statistics and is stopped by the test. The budgets
 are a few hundred environment steps: these tests check the plumbing, not learning.
+
+Most tests run the command in a subprocess with a local Ray of its own. The tests that train
+in this process share one local Ray (the ``local_ray`` fixture, started and stopped once),
+which saves a Ray start per test.
 """
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -23,6 +29,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+
+# Read by Ray when it is first imported, which may be in this process (the in-process tests):
+# no usage statistics, and a local Ray binds 127.0.0.1.
+os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
 import cricket_gym
 from cricket_gym import ConfigError
@@ -39,6 +50,9 @@ needs_ray = pytest.mark.skipif(
     not HAVE_RAY, reason='Ray RLlib not installed (pip install -e ".[distributed]")'
 )
 STAIRS = "cricket_gym/CricketStairs-v0"
+TUNE = "cricket_gym/CricketGaitTune-v0"
+SWITCH = "cricket_gym/CricketModeSwitch-v0"
+PRETRAINED = cricket_gym.CONFIG_DIR.parent / "training" / "pretrained"
 ENV = {
     **os.environ,
     "RAY_USAGE_STATS_ENABLED": "0",
@@ -368,16 +382,27 @@ def two_nodes() -> Iterator[dict[str, Any]]:
         subprocess.run(["rm", "-rf", tmp], check=False)
 
 
-@needs_ray
-def test_local_train_evaluate_and_resume(tmp_path: Path) -> None:
-    """Without --address a local Ray starts and stops with the command; the run folder,
-    evaluation with the same JSON keys as an SB3 model, and --resume to a larger total."""
-    run = tmp_path / "run"
-    cfg = _tiny_config(tmp_path)
+@pytest.fixture(scope="module")
+def stairs_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tiny CricketStairs-v0 RLlib run (200 steps, a checkpoint per iteration), trained once
+    by the command with a local Ray of its own."""
+    if not HAVE_RAY:
+        pytest.skip("Ray RLlib not installed")
+    tmp = tmp_path_factory.mktemp("stairs")
+    run = tmp / "run"
+    cfg = _tiny_config(tmp)
     p = _cli(
         "train", "--engine", "rllib", "--config", str(cfg), "--run-dir", str(run), "--no-progress"
     )
     assert p.returncode == 0, p.stderr[-3000:]
+    return run
+
+
+@needs_ray
+def test_local_train_evaluate_and_resume(stairs_run: Path) -> None:
+    """Without --address a local Ray starts and stops with the command; the run folder,
+    evaluation with the same JSON keys as an SB3 model, and --resume to a larger total."""
+    run = stairs_run
     meta = (run / "config.yml").read_text()
     assert "engine: rllib" in meta and "train_batch_size: 100" in meta
     assert list((run / "tb").rglob("events.out.tfevents.*"))
@@ -404,6 +429,54 @@ def test_local_train_evaluate_and_resume(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr[-3000:]
     assert "resuming from" in r.stderr and "(200 steps)" in r.stderr
     assert (run / "checkpoints" / "iter_000003_steps_300").is_dir()
+
+
+@needs_ray
+def test_bench_runs_an_rllib_stairs_model_beside_an_sb3_one(
+    stairs_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``cricket-gym bench --models DIR`` with ``DIR/stairs/`` an RLlib run and
+    ``DIR/gait_tune.zip`` the pretrained stable-baselines3 model, on the smallest budget the
+    command takes (one seed per cell, one course): the RLlib policy's rows are in the episode
+    log and the gait table at every rise, on the same seeded episodes and with the same keys
+    as the SB3 model's."""
+    from cricket_gym.bench import HELD_OUT_HT, RISES_HT, read_log
+    from cricket_gym.cli import main
+
+    models = tmp_path / "models"
+    models.mkdir()
+    (models / "stairs").symlink_to(stairs_run.resolve(), target_is_directory=True)
+    for f in PRETRAINED.glob("gait_tune*"):
+        (models / f.name).symlink_to(f.resolve())
+    out = tmp_path / "bench"
+    code = main(
+        ["bench", "--models", str(models), "--seeds", "1", "--courses", "1", "--out", str(out)]
+    )
+    err = capsys.readouterr().err
+    assert code == 0, err[-3000:]
+    assert "residual PPO skipped" not in err and "gait-tuning PPO skipped" not in err
+
+    log = read_log(out / "bench_episodes.csv")
+    rllib = [r for r in log if r["policy"] == "residual PPO"]
+    sb3 = [r for r in log if r["policy"] == "gait-tuning PPO"]
+    assert len(rllib) == len(sb3) == len(RISES_HT + HELD_OUT_HT)
+    assert {r["env_id"] for r in rllib} == {STAIRS}
+    assert [(r["rise_ht"], r["seed"]) for r in rllib] == [(r["rise_ht"], r["seed"]) for r in sb3]
+    assert all(set(r) == set(sb3[0]) for r in rllib + sb3)
+    assert all(r["steps"] > 0 and r["time_s"] > 0 for r in rllib)
+
+    with (out / "bench_gait.csv").open() as f:
+        table = list(csv.DictReader(f))
+    by_policy: dict[str, list[dict[str, str]]] = {}
+    for row in table:
+        by_policy.setdefault(row["policy"], []).append(row)
+    assert set(by_policy) == {"scripted", "residual PPO", "gait-tuning PPO"}
+    rises = sorted(RISES_HT + HELD_OUT_HT)
+    for rows in by_policy.values():
+        assert [float(r["rise_ht"]) for r in rows] == rises
+        assert all(set(r) == set(by_policy["gait-tuning PPO"][0]) for r in rows)
+        assert all(r["episodes"] == "1" for r in rows)
+    assert "residual PPO" in (out / "bench_gait.md").read_text()
 
 
 @needs_ray
@@ -512,3 +585,202 @@ def test_killing_a_worker_node_mid_training(two_nodes: dict[str, Any], tmp_path:
     )
     assert r.returncode == 0, r.stderr[-3000:]
     assert (run / "final.json").is_file()
+
+
+# --- in this process, on one shared local Ray -----------------------------------------
+
+
+#: RLlib registers its env wrapper with Gymnasium once per algorithm built in the process.
+rllib_again = pytest.mark.filterwarnings(
+    "ignore:.*Overriding environment rllib-single-agent-env-v0:UserWarning"
+)
+
+
+def _loopback_only() -> None:
+    """Every listening socket of this process and its descendants is on 127.0.0.1."""
+    addrs = _listening(_tree({os.getpid()}))
+    assert addrs and all(a.startswith("127.0.0.1:") for a in addrs), addrs
+
+
+@pytest.fixture(scope="module")
+def local_ray() -> Iterator[Any]:
+    """A local Ray in this process (``ray_session``: bound to 127.0.0.1, no dashboard, no
+    usage statistics), which the commands run here join instead of starting their own;
+    stopped at the end of the module."""
+    if not HAVE_RAY:
+        pytest.skip("Ray RLlib not installed")
+    from cricket_gym.rllib import ray_session, require_ray
+
+    require_ray(local=True)
+    from ray._private import ray_constants
+
+    if ray_constants.ENABLE_RAY_CLUSTER:
+        pytest.fail(
+            "Ray was imported before RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 was set; a local Ray "
+            "would bind the machine's address"
+        )
+    with ray_session(None, num_cpus=2) as ray:
+        yield ray
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+@needs_ray
+@rllib_again
+def test_ctrl_c_saves_a_checkpoint_that_resume_continues_from(
+    local_ray: Any, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Ctrl-C (SIGINT to the command's process group, as a terminal sends it) once the first
+    iteration of a run with a far larger budget has finished, with a remote env runner: the
+    iteration under way finishes, its checkpoint is written, the command's local Ray stops
+    with it and it exits with 130 within a minute; the checkpoint loads as a policy and
+    ``--resume`` continues from its step count."""
+    from cricket_gym.cli import main
+    from cricket_gym.rllib import checkpoint_policy, checkpoints
+
+    run = tmp_path / "run"
+    budget = 1_000_000
+    cfg = _tiny_config(
+        tmp_path, timesteps=budget, checkpoint_every_iters=budget, checkpoint_every_s=0
+    )
+    err_path = tmp_path / "stderr.txt"
+    with err_path.open("w") as err_file:
+        driver = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "cricket_gym.cli",
+                "train",
+                "--engine",
+                "rllib",
+                "--config",
+                str(cfg),
+                "--run-dir",
+                str(run),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=err_file,
+            text=True,
+            env=ENV,
+            start_new_session=True,
+        )
+    try:
+        started = re.compile(rf"\b[1-9]\d*/{budget}\b")  # the progress bar past 0 steps
+        deadline = time.monotonic() + 240
+        while not started.search(err_path.read_text()):
+            assert driver.poll() is None, err_path.read_text()[-3000:]
+            assert time.monotonic() < deadline, "no training iteration finished"
+            time.sleep(0.2)
+        ray_pids = _tree({driver.pid}) - {driver.pid}
+        os.killpg(driver.pid, signal.SIGINT)
+        out, _ = driver.communicate(timeout=60)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+            driver.wait()
+    err = err_path.read_text()
+    assert driver.returncode == 130, err[-3000:]
+    assert "SIGINT: stopping at the next step" in err and "Traceback" not in err, err[-3000:]
+    found = checkpoints(run)
+    assert len(found) == 1, found
+    steps, ckpt = found[0]
+    assert 100 <= steps < budget and ckpt.name.endswith(f"_steps_{steps}")
+    assert f"interrupted at {steps} steps; resume with --resume {run}" in out
+    assert not (run / "final").exists() and not (run / "final.json").exists()
+    assert not list((run / "checkpoints").glob(".*.tmp"))
+    deadline = time.monotonic() + 30
+    while alive := [p for p in ray_pids if _running(p)]:
+        assert time.monotonic() < deadline, f"processes of the command's Ray left: {alive}"
+        time.sleep(0.5)
+
+    policy, side = checkpoint_policy(ckpt)
+    assert side == {"env_id": STAIRS, "env_kwargs": {"rise": 1.0}}
+    env = gym.make(STAIRS, rise=1.0)
+    obs, info = env.reset(seed=0)
+    assert env.action_space.contains(policy(obs, info))
+    env.close()
+
+    code = main(
+        [
+            "train",
+            "--engine",
+            "rllib",
+            "--resume",
+            str(run),
+            "--timesteps",
+            str(steps + 100),
+            "--num-env-runners",
+            "0",
+            "--no-progress",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 0, err[-3000:]
+    assert f"resuming from {ckpt} ({steps} steps)" in err
+    assert [s for s, _ in checkpoints(run)] == [steps, steps + 100]
+    assert (run / "final.json").is_file()
+    _loopback_only()
+
+
+@needs_ray
+@rllib_again
+@pytest.mark.parametrize("env_id", [TUNE, SWITCH])
+def test_every_other_environment_trains_and_evaluates(
+    env_id: str, local_ray: Any, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``train --engine rllib --env ID`` for the ids other than CricketStairs-v0, on the
+    smallest budget: one iteration of one step of the two-simulation native vector
+    environment (sampled in the driver), then ``evaluate`` on one episode."""
+    import yaml
+
+    from cricket_gym.cli import main
+    from cricket_gym.evaluate import Episode, summarize
+
+    entry = {
+        "timesteps": 2,
+        "num_env_runners": 0,
+        "envs_per_runner": 2,
+        "normalize_obs": True,
+        "train_batch_size": 2,
+        "minibatch_size": 2,
+        "num_epochs": 1,
+        "model": {"fcnet_hiddens": [8]},
+        "checkpoint_every_iters": 1,
+    }
+    cfg = tmp_path / "rllib_one.yml"
+    cfg.write_text(yaml.safe_dump({env_id: entry}))
+    run = tmp_path / "run"
+    code = main(
+        [
+            "train",
+            "--engine",
+            "rllib",
+            "--env",
+            env_id,
+            "--config",
+            str(cfg),
+            "--run-dir",
+            str(run),
+            "--no-progress",
+        ]
+    )
+    assert code == 0, capsys.readouterr().err[-3000:]
+    assert [c.name for c in (run / "checkpoints").iterdir()] == ["iter_000001_steps_2"]
+    assert json.loads((run / "final.json").read_text())["env_id"] == env_id
+    capsys.readouterr()
+
+    code = main(["evaluate", str(run), "--episodes", "1", "--json"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err[-3000:]
+    summary = json.loads(captured.out)
+    assert summary["env_id"] == env_id and summary["episodes"] == 1
+    assert set(summary) == {"model", "env_id", "episode_log", *summarize([])}
+    assert set(summary["episode_log"][0]) == set(Episode.__dataclass_fields__)
+    assert summary["episode_log"][0]["steps"] > 0
+    _loopback_only()
