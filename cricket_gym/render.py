@@ -53,6 +53,8 @@ from matplotlib.font_manager import FontProperties, findfont, get_font
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon, Rectangle
 
+from .geometry import convex_hull
+
 __all__ = ["Frame", "HumanWindow", "Renderer"]
 
 # Robot geometry, from configs/robot/cricket.urdf (checked by tests/test_render.py).
@@ -126,34 +128,6 @@ class Frame:
     polygon; -inf (or any non-positive value) draws the polygon red."""
     title: str = ""
     """Text written at the top left of the picture."""
-
-
-def _convex_hull(points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Convex hull of 2-D points (n, 2), counter-clockwise, without collinear points.
-
-    Andrew's monotone chain, written here because scipy is not a dependency of cricket-gym
-    (and is not installed in its environment); the point sets are tiny (the 8 corners of a
-    box, a dozen contact points), so a pure-Python O(n log n) hull is fast enough. Returns
-    the distinct points themselves when there are fewer than 3 of them.
-    """
-    pts = sorted({(float(x), float(y)) for x, y in points})
-    if len(pts) < 3:
-        return np.array(pts, dtype=np.float64).reshape(-1, 2)
-
-    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1], dtype=np.float64)
 
 
 def _rotation_matrices(quats: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -520,8 +494,8 @@ class Renderer:
         self._top_terrain.set_verts(_rectangles(lo[by_height, :2], hi[by_height, :2]))
 
         # Body: the outline of its box's projection is the hull of the projected corners.
-        self._side_body.set_xy(_convex_hull(robot.body_corners[:, [0, 2]]))
-        self._top_body.set_xy(_convex_hull(robot.body_corners[:, :2]))
+        self._side_body.set_xy(convex_hull(robot.body_corners[:, [0, 2]]))
+        self._top_body.set_xy(convex_hull(robot.body_corners[:, :2]))
 
         # Legs and tracks; the side view looks along +y, so legs at larger y are behind.
         far_legs, near_legs, far_tracks, near_tracks = [], [], [], []
@@ -543,7 +517,7 @@ class Renderer:
         _set_tracks(self._top_tracks, top_tracks, top_colors)
 
         # Support polygon (green: stable, red: not), contact points, COM.
-        hull = _convex_hull(contacts[:, :2])
+        hull = convex_hull(contacts[:, :2])
         margin_color = _STABLE if margin > 0.0 else _UNSTABLE
         self._support.set_visible(len(hull) > 0)
         if len(hull) > 0:

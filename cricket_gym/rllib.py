@@ -374,18 +374,9 @@ def parse_config(doc: Mapping[str, Any], env_id: str, where: str) -> RLlibConfig
 
 def load_config(path: str | os.PathLike[str], env_id: str) -> RLlibConfig:
     """Read an RLlib hyperparameter YAML file and validate ``env_id``'s entry."""
-    import yaml
+    from .train import read_config_file
 
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as e:
-        raise ConfigError(f"cannot read the training config {path}: {e}") from e
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML: {e}") from e
-    if not isinstance(doc, Mapping):
-        raise ConfigError(f"{path}: expected a mapping from environment id to hyperparameters")
-    return parse_config(doc, env_id, str(path))
+    return parse_config(read_config_file(path), env_id, str(path))
 
 
 def algo_config(cfg: RLlibConfig, seed: int) -> Any:

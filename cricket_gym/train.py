@@ -217,8 +217,9 @@ def parse_config(doc: Mapping[str, Any], env_id: str, where: str) -> TrainConfig
     return cfg
 
 
-def load_config(path: str | os.PathLike[str], env_id: str) -> TrainConfig:
-    """Read a zoo-style YAML file and validate ``env_id``'s entry."""
+def read_config_file(path: str | os.PathLike[str]) -> Mapping[str, Any]:
+    """The mapping from environment id to hyperparameters of a training YAML file (SB3's or
+    RLlib's); an unreadable file, bad YAML or another top level is a :class:`ConfigError`."""
     import yaml
 
     path = Path(path)
@@ -230,7 +231,12 @@ def load_config(path: str | os.PathLike[str], env_id: str) -> TrainConfig:
         raise ConfigError(f"{path}: not valid YAML: {e}") from e
     if not isinstance(doc, Mapping):
         raise ConfigError(f"{path}: expected a mapping from environment id to hyperparameters")
-    return parse_config(doc, env_id, str(path))
+    return doc
+
+
+def load_config(path: str | os.PathLike[str], env_id: str) -> TrainConfig:
+    """Read a zoo-style YAML file and validate ``env_id``'s entry."""
+    return parse_config(read_config_file(path), env_id, str(path))
 
 
 def _schedule(v: Any) -> Any:

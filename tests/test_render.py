@@ -197,10 +197,10 @@ def test_malformed_frames_raise(frames: tuple[Frame, Frame], renderer: Renderer)
 
 def test_convex_hull() -> None:
     pts = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5], [0.5, 0], [1, 1], [0, 0]])
-    hull = render._convex_hull(pts.astype(float))
+    hull = render.convex_hull(pts.astype(float))
     assert hull.tolist() == [[0, 0], [1, 0], [1, 1], [0, 1]]  # counter-clockwise, no extras
-    assert render._convex_hull(np.zeros((0, 2))).shape == (0, 2)
-    assert render._convex_hull(np.array([[1.0, 2.0], [1.0, 2.0]])).tolist() == [[1.0, 2.0]]
+    assert render.convex_hull(np.zeros((0, 2))).shape == (0, 2)
+    assert render.convex_hull(np.array([[1.0, 2.0], [1.0, 2.0]])).tolist() == [[1.0, 2.0]]
 
 
 def test_geometry_matches_the_urdf() -> None:

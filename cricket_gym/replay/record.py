@@ -53,6 +53,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
+from ..geometry import convex_hull
 from .urdf import UrdfModel, joint_angles, parse_urdf, quat_to_matrix, rpy_matrix
 
 __all__ = [
@@ -263,28 +264,6 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
 
 
 # ---------------------------------------------------------------------------------------
-def convex_hull(points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Convex hull (m, 2) of 2-D points (n, 2), counter-clockwise (Andrew's monotone chain)."""
-    pts = sorted({(float(x), float(y)) for x, y in points})
-    if len(pts) < 3:
-        return np.array(pts, dtype=np.float64).reshape(-1, 2)
-
-    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, float]] = []
-    for pt in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0.0:
-            lower.pop()
-        lower.append(pt)
-    upper: list[tuple[float, float]] = []
-    for pt in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0.0:
-            upper.pop()
-        upper.append(pt)
-    return np.array(lower[:-1] + upper[:-1], dtype=np.float64)
-
-
 def _segment_distance(
     p: npt.NDArray[np.float64], a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:
