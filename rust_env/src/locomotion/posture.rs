@@ -31,7 +31,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Isometry3, Matrix3x4, Quaternion, Translation3, UnitQuaternion, Vector3, Vector4};
+use nalgebra::{Isometry3, Matrix4x3, Quaternion, Translation3, UnitQuaternion, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
@@ -134,7 +134,8 @@ pub fn body_iso(s: &State) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(px, py, pz), rot)
 }
 
-fn leg_q(q: &[f64; N_JOINTS], leg: usize) -> [f64; 4] {
+/// The four joint angles of leg `leg` (leg-major order).
+pub(crate) fn leg_q(q: &[f64; N_JOINTS], leg: usize) -> [f64; 4] {
     std::array::from_fn(|j| q[leg * 4 + j])
 }
 
@@ -243,7 +244,6 @@ impl PostureController {
         let lim = self.params.max_offset_rad;
         let mut max_err: f64 = 0.0;
         for leg in 0..N_TRACKS {
-            let q = leg_q(&s.q, leg);
             let dofs = leg * 4..leg * 4 + 4;
             let wanted = self.wanted.as_ref().filter(|w| w.loaded[leg]);
             let (true, true, Some(w)) = (active[leg], loaded[leg], wanted) else {
@@ -258,21 +258,17 @@ impl PostureController {
                 }
                 f
             };
-            let jac = |p_world: &Vector3<f64>| -> Matrix3x4<f64> {
-                let p_body = iso.inverse_transform_point(&(*p_world).into()).coords;
-                iso.rotation.to_rotation_matrix().matrix()
-                    * self.legs[leg].point_jacobian(&q, &p_body)
-            };
             let mut tau_want = Vector4::zeros();
             for (l, p_body, f) in &w.contacts {
                 if *l == leg {
-                    let p = iso.transform_point(&(*p_body).into()).coords;
-                    tau_want += contact_map(&jac(&p)) * strip(*f);
+                    tau_want += self.torque_map(&iso, &s.q, leg, p_body) * strip(*f);
                 }
             }
-            let cop = Vector3::from(s.track_cop_m[leg]);
+            let cop = iso
+                .inverse_transform_point(&Vector3::from(s.track_cop_m[leg]).into())
+                .coords;
             let f_meas = strip(Vector3::from(s.track_force_n[leg]));
-            let tau_meas = contact_map(&jac(&cop)) * f_meas;
+            let tau_meas = self.torque_map(&iso, &s.q, leg, &cop) * f_meas;
             let err = tau_want - tau_meas;
             max_err = max_err.max(err.amax());
             for (j, k) in dofs.enumerate() {
@@ -281,6 +277,19 @@ impl PostureController {
         }
         self.status.max_torque_error_nm = max_err;
         std::array::from_fn(|k| q_d[k] + self.offset[k])
+    }
+
+    /// The map from a force (world) at `p_body` (a point on leg `leg`'s track, body frame) to
+    /// the leg's joint torques, `−Jᵀ` with `J` the point's Jacobian rotated into the world.
+    fn torque_map(
+        &self,
+        iso: &Isometry3<f64>,
+        q: &[f64; N_JOINTS],
+        leg: usize,
+        p_body: &Vector3<f64>,
+    ) -> Matrix4x3<f64> {
+        let j_body = self.legs[leg].point_jacobian(&leg_q(q, leg), p_body);
+        contact_map(&(iso.rotation.to_rotation_matrix().matrix() * j_body))
     }
 
     /// Each loaded track's two extreme contact points along the track (world), or one when
@@ -379,9 +388,7 @@ impl PostureController {
                     .filter(|(l, _)| *l == leg)
                     .map(|(_, p)| {
                         let pb = iso.inverse_transform_point(&(*p).into()).coords;
-                        let j = iso.rotation.to_rotation_matrix().matrix()
-                            * self.legs[leg].point_jacobian(&leg_q(q, leg), &pb);
-                        contact_map(&j)
+                        self.torque_map(iso, q, leg, &pb)
                     })
                     .collect();
                 (!maps.is_empty()).then(|| LegTorqueModel {

@@ -237,11 +237,7 @@ pub struct RollSample {
 /// The legs of each pair.
 const PAIRS: [[usize; 2]; 2] = [[0, 1], [2, 3]];
 
-fn leg_q(q: &[f64; N_JOINTS], leg: usize) -> [f64; 4] {
-    std::array::from_fn(|j| q[leg * 4 + j])
-}
-
-use crate::locomotion::posture::body_iso;
+use crate::locomotion::posture::{body_iso, leg_q};
 
 /// The two ends of a leg's track axis in the body frame: (joint-4 end, tip).
 fn track_ends(k: &LegKinematics, q: &[f64; 4]) -> (Vector3<f64>, Vector3<f64>) {
