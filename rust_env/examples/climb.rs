@@ -33,8 +33,22 @@ fn main() {
                 scale_robot(robot, sim, scales[0], scales[1], scales[2])
             })
             .unwrap();
+        let mut g = g;
+        // CRICKET_CLIMB_PLANNER=search climbs with the search-based planner.
+        g.planner.enabled = std::env::var("CRICKET_CLIMB_PLANNER").is_ok_and(|v| v == "search");
         let t = std::time::Instant::now();
         let rep = run_climb(&mut sim, &g, 20).unwrap();
+        if let Some(p) = &rep.plan {
+            println!(
+                "  plans {} motions {} expansions {} planning {:.2}s predicted {:.1} J: {}",
+                p.plans,
+                p.motions,
+                p.expansions,
+                p.planning_s,
+                p.predicted_j,
+                p.log.join(", ")
+            );
+        }
         let s = sim.state();
         println!("rise {rise}: success {} fail {:?} t {:.1}s E {:.1} J E/m {:.1} margin {:.3} bodyc {} cycles {} phases {:?} body {:?} wall {:.2}s",
           rep.success, rep.failure, rep.time_s, rep.energy.total_j, rep.energy.energy_per_m, rep.min_margin_m, rep.body_contact_steps, rep.cycles, rep.phase_time_s, s.body_pos, t.elapsed().as_secs_f64());

@@ -726,17 +726,17 @@ fn gait_tune_episode(ctx: &mut Ctx<'_>, setup: Setup) -> Result<()> {
         .first()
         .map_or(sim.state().body_pos[0], |o| o.x_start_m);
     let cfg = ctx.cfg.clone();
-    let mut c = Climber::new(&mut sim, gait.clone())?;
     let mut hook = TuneHook {
         ctx,
         tr: &mut tr,
-        base: gait,
+        base: gait.clone(),
         riser_x,
         first: true,
         loop_e0: 0.0,
         loop_x0: 0.0,
         loop_t0: 0.0,
     };
+    let mut c = Climber::new(&mut sim, gait)?;
     hook.start_loop(c.runner().sim.state());
     // The climber borrows the hook for the climb; its bookkeeping is read afterwards.
     c.set_hook(Box::new(HookRef(&mut hook)));

@@ -96,6 +96,7 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::locomotion::params::GaitParams;
+use crate::locomotion::planner::execute::{PlanStats, SearchClimber};
 use crate::locomotion::stance::{MoveRunner, StepHook, TracePoint};
 use crate::physics::config::SimConfig;
 use crate::physics::sim::{EnergyState, Simulation, UrdfModel, N_JOINTS};
@@ -206,6 +207,8 @@ pub struct ClimbReport {
     pub phase_time_s: [f64; 3],
     /// Every control step.
     pub trace: Vec<TracePoint>,
+    /// With the search-based planner: what its plans predicted and took.
+    pub plan: Option<PlanStats>,
 }
 
 /// The climbing gait on one simulation.
@@ -2185,18 +2188,46 @@ pub fn run_climb(
         sim.step(&q0, &[0.0; 4])?;
     }
     let t0 = sim.state().time_s;
-    let mut c = Climber::new(sim, params.clone())?;
-    let rise_m = c.goal_z - start_level;
-    let outcome = c.climb(max_cycles);
-    let (cycles, failure) = match outcome {
-        Ok(n) => (n, None),
-        Err(e) => (0, Some(e.to_string())),
-    };
-    let success = failure.is_none() && c.at_goal();
-    let min_margin_m = c.runner().min_margin_m;
-    let body_contact_steps = c.runner().body_contact_steps;
-    let trace = c.take_trace();
-    drop(c);
+    let goal_z = sim.terrain().top_z_m;
+    let edge_x = sim.terrain().goal_x_m;
+    let rise_m = goal_z - start_level;
+    let mut plan = None;
+    let (cycles, failure, success, min_margin_m, body_contact_steps, trace) =
+        if params.planner.enabled {
+            let mut c = SearchClimber::new(sim, params.clone(), goal_z, edge_x)?;
+            let failure = c.climb().err().map(|e| e.to_string());
+            let success = failure.is_none() && c.at_goal();
+            let failure = match failure {
+                None if !success => Some("the plan ended off the goal level".to_string()),
+                f => f,
+            };
+            let out = (
+                c.stats.motions,
+                failure,
+                success,
+                c.runner().min_margin_m,
+                c.runner().body_contact_steps,
+                c.take_trace(),
+            );
+            plan = Some(c.stats.clone());
+            out
+        } else {
+            let mut c = Climber::new(sim, params.clone())?;
+            let outcome = c.climb(max_cycles);
+            let (cycles, failure) = match outcome {
+                Ok(n) => (n, None),
+                Err(e) => (0, Some(e.to_string())),
+            };
+            let success = failure.is_none() && c.at_goal();
+            (
+                cycles,
+                failure,
+                success,
+                c.runner().min_margin_m,
+                c.runner().body_contact_steps,
+                c.take_trace(),
+            )
+        };
     let mut phase_time_s = [0.0; 3];
     let dt = sim.sim_config().control_period_s();
     for p in &trace {
@@ -2216,6 +2247,7 @@ pub fn run_climb(
         cycles,
         phase_time_s,
         trace,
+        plan,
     })
 }
 

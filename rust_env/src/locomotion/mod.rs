@@ -7,6 +7,7 @@ pub mod climb;
 pub mod gait;
 pub mod mode_switch;
 pub mod params;
+pub mod planner;
 pub mod posture;
 pub mod rolling;
 pub mod stance;

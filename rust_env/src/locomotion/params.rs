@@ -94,6 +94,10 @@ pub struct GaitParams {
     /// Phase 3 of the rolling gait ([`GaitParams::roll_phase2`]): the rear legs' step-up.
     #[serde(default)]
     pub step_up: StepUpParams,
+    /// The search-based planner ([`crate::locomotion::planner`]): its parameters, and whether
+    /// climbs use it.
+    #[serde(default)]
+    pub planner: crate::locomotion::planner::PlannerParams,
     /// Peak belt speed of a sliding move, the legs following the belts (m/s); a roll with
     /// the joints still runs at [`GaitParams::roll_speed_m_s`] when that is set.
     #[serde(default = "default_slide_speed")]
@@ -198,6 +202,7 @@ impl GaitParams {
     /// Parse and validate gait YAML text.
     pub fn from_yaml(text: &str, source_name: &str) -> Result<Self> {
         let p: GaitParams = parse_yaml(text, source_name)?;
+        p.planner.validate(source_name)?;
         let bad = |field: &str, v: f64, what: &str| {
             Err(Error::config(
                 source_name,

@@ -264,6 +264,19 @@ impl UrdfModel {
             source: urdf_path.display().to_string(),
         }))
     }
+
+    /// Each link's name, mass (kg) and centre of mass in its own frame (m), as the file
+    /// gives them (before any `mass_scale`): the climbing planner's mass model.
+    pub fn link_inertials(&self) -> Vec<(String, f64, [f64; 3])> {
+        self.robot
+            .links
+            .iter()
+            .map(|l| {
+                let o = l.inertial.origin.xyz;
+                (l.name.clone(), l.inertial.mass.value, [o[0], o[1], o[2]])
+            })
+            .collect()
+    }
 }
 
 /// The simulated robot on its terrain.
@@ -402,6 +415,11 @@ impl Simulation {
     /// The simulation config in force.
     pub fn sim_config(&self) -> &SimConfig {
         &self.sim_cfg
+    }
+
+    /// The robot's URDF, parsed.
+    pub fn urdf(&self) -> &UrdfModel {
+        &self.urdf
     }
 
     /// The terrain of the current episode.

@@ -1,0 +1,48 @@
+//! Plan (without carrying it out) a climb of one step: `cargo run --release --example plan_step -- 2`.
+use cricket_env::locomotion::climb::stairs_climb_setup;
+use cricket_env::locomotion::planner::execute::SearchClimber;
+use cricket_env::physics::terrain::StairsSpec;
+fn main() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().unwrap())
+        .collect();
+    let exp: usize = std::env::var("PLAN_EXP").map_or(200, |v| v.parse().unwrap());
+    for &rise in &args {
+        let stairs = StairsSpec {
+            rise_ht: rise,
+            ..StairsSpec::default()
+        };
+        let (mut sim, mut g) = stairs_climb_setup(std::path::Path::new(dir), stairs).unwrap();
+        g.planner.max_expansions = exp;
+        let q0 = sim.state().q_target;
+        for _ in 0..25 {
+            sim.step(&q0, &[0.0; 4]).unwrap();
+        }
+        let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
+        let c = SearchClimber::new(&mut sim, g, top, edge).unwrap();
+        let t = std::time::Instant::now();
+        match c.plan() {
+            Ok(p) => {
+                println!(
+                    "rise {rise}: {} edges, predicted {:.1} J, {:.1} s, {} expansions, {:.2} s",
+                    p.edges.len(),
+                    p.predicted_j,
+                    p.duration_s,
+                    p.expansions,
+                    p.planning_s
+                );
+                for e in &p.edges {
+                    println!(
+                        "  {} E {:.1} J T {:.2} s",
+                        e.motion.describe(),
+                        e.energy_j,
+                        e.duration_s
+                    );
+                }
+            }
+            Err(e) => println!("rise {rise}: {e} ({:.2} s)", t.elapsed().as_secs_f64()),
+        }
+    }
+}

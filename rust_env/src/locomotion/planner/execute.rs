@@ -1,0 +1,303 @@
+//! Carrying a plan out through the simulation: each motion becomes quintic joint
+//! trajectories ([`MoveRunner`]) and belt speeds; after each motion the measured tracks are
+//! compared with the plan, and beyond `replan_track_m` the planner plans again from the
+//! measured stance.
+
+use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
+
+use crate::error::{Error, Result};
+use crate::locomotion::params::GaitParams;
+use crate::locomotion::planner::model::{leg_of, BodyPose, PlanModel};
+use crate::locomotion::planner::search::{Goal, Motion, Plan, Planner, StanceNode};
+use crate::locomotion::stance::{MoveRunner, StepHook, TracePoint};
+use crate::physics::sim::{Simulation, N_JOINTS};
+use crate::physics::terrain::Terrain;
+use crate::robot::kinematics::LEG_NAMES;
+
+/// What the plans of one climb predicted and took.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlanStats {
+    /// Predicted energy of the motions carried out (J).
+    pub predicted_j: f64,
+    /// Wall time spent planning (s).
+    pub planning_s: f64,
+    /// Plans made (the first, and each re-plan).
+    pub plans: usize,
+    /// Motions carried out.
+    pub motions: usize,
+    /// Nodes expanded over all plans.
+    pub expansions: usize,
+    /// The motions carried out, named.
+    pub log: Vec<String>,
+}
+
+/// The search-based climber on one simulation.
+pub struct SearchClimber<'a> {
+    r: MoveRunner<'a>,
+    gait: GaitParams,
+    model: PlanModel,
+    terrain: Terrain,
+    goal: Goal,
+    track_y: [f64; 4],
+    /// What the plans predicted and took.
+    pub stats: PlanStats,
+}
+
+fn body_pose_of(pos: &[f64; 3], quat: &[f64; 4]) -> (BodyPose, UnitQuaternion<f64>) {
+    let rot = UnitQuaternion::from_quaternion(Quaternion::new(quat[0], quat[1], quat[2], quat[3]));
+    let (_, pitch, _) = rot.euler_angles();
+    (
+        BodyPose {
+            x: pos[0],
+            y: pos[1],
+            z: pos[2],
+            pitch: -pitch,
+        },
+        rot,
+    )
+}
+
+impl<'a> SearchClimber<'a> {
+    /// A climber toward the level `goal_level` (m) past `edge_x` (m), the tracks on lines `gait.foot_y_m` either
+    /// side of the body's present y.
+    pub fn new(
+        sim: &'a mut Simulation,
+        gait: GaitParams,
+        goal_level: f64,
+        edge_x: f64,
+    ) -> Result<Self> {
+        gait.planner.validate("gait")?;
+        let model = PlanModel::new(
+            sim.robot_config(),
+            sim.sim_config(),
+            sim.urdf(),
+            &gait.climb_posture_fl,
+        )?;
+        let terrain = sim.terrain().clone();
+        let y0 = sim.state().body_pos[1];
+        let fy = gait.foot_y_m;
+        let mut r = MoveRunner::new(sim, gait.max_joint_acc_rad_s2).with_trace();
+        r.belt_hold_gain = gait.belt_hold_gain;
+        Ok(SearchClimber {
+            r,
+            model,
+            terrain,
+            goal: Goal {
+                level: goal_level,
+                edge_x,
+            },
+            track_y: [y0 + fy, y0 - fy, y0 + fy, y0 - fy],
+            gait,
+            stats: PlanStats::default(),
+        })
+    }
+
+    /// The planner over this climb's terrain.
+    pub fn planner(&self) -> Planner<'_> {
+        Planner::new(
+            &self.model,
+            &self.terrain,
+            self.gait.planner.clone(),
+            self.gait.press_m,
+            self.gait.max_joint_acc_rad_s2,
+            self.gait.settle_s,
+            self.gait.slide_speed_m_s,
+            self.gait
+                .roll_speed_m_s
+                .unwrap_or(self.gait.slide_speed_m_s),
+            self.track_y,
+        )
+    }
+
+    /// Each track's measured tip and wrist (world), from the measured joint angles and body.
+    fn measured_tracks(&self) -> ([Vector3<f64>; 4], [Vector3<f64>; 4]) {
+        let s = self.r.sim.state();
+        let (_, rot) = body_pose_of(&s.body_pos, &s.body_quat);
+        let pos = Vector3::from(s.body_pos);
+        let mut tips = [Vector3::zeros(); 4];
+        let mut wrists = [Vector3::zeros(); 4];
+        for leg in 0..4 {
+            let k = &self.model.legs[leg];
+            let ql = leg_of(&s.q, leg);
+            let lf = k.link_frames(&ql);
+            tips[leg] = pos + rot * k.tip_body(&ql);
+            wrists[leg] = pos + rot * (lf[3] * Point3::new(0.0, 0.0, k.dh[3].b)).coords;
+        }
+        (tips, wrists)
+    }
+
+    /// The measured stance, snapped to the planner's placements.
+    fn measured_stance(&self, planner: &Planner) -> Result<StanceNode> {
+        let s = self.r.sim.state();
+        let (body, _) = body_pose_of(&s.body_pos, &s.body_quat);
+        let (tips, wrists) = self.measured_tracks();
+        let tilts = std::array::from_fn(|l| {
+            let d = tips[l] - wrists[l];
+            (-d.z).atan2(d.x.abs())
+        });
+        planner
+            .stance_from(tips.map(|t| t.x), tilts, body)
+            .map_err(|m| Error::gait("climb", format!("the measured stance: {m}")))
+    }
+
+    /// Whether the tracks are where the plan put them (within `replan_track_m`); else which
+    /// one is not.
+    fn drift(&self, plan: &StanceNode) -> Option<String> {
+        let (tips, _) = self.measured_tracks();
+        let tol = self.gait.planner.replan_track_m;
+        (0..4).find_map(|l| {
+            let d = tips[l] - plan.place[l].tip;
+            (d.x.abs() > tol || d.z.abs() > tol).then(|| {
+                format!(
+                    "track {} is {:.3} m off its plan along x, {:.3} m in z",
+                    LEG_NAMES[l], d.x, d.z
+                )
+            })
+        })
+    }
+
+    fn execute(&mut self, motion: &Motion) -> Result<()> {
+        let settle = self.gait.settle_s;
+        match motion {
+            Motion::Step { leg, shift, swing } => {
+                self.r.clock.leg = Some(*leg);
+                self.r.clock.loops += 1;
+                self.r.move_joints(shift, settle)?;
+                self.r.move_through(swing, settle)?;
+            }
+            Motion::Slide { leg, dx, end } => {
+                let speed = self.gait.slide_speed_m_s;
+                let mut dxs = [0.0; 4];
+                dxs[*leg] = *dx;
+                self.drive(dxs, *end, speed)?;
+            }
+            Motion::Roll { dx } => {
+                let speed = self
+                    .gait
+                    .roll_speed_m_s
+                    .unwrap_or(self.gait.slide_speed_m_s);
+                let end = self.r.targets;
+                self.drive([*dx; 4], end, speed)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Drive each belt `dxs[leg]` (smoothstep in time) while the joints go to `end`.
+    fn drive(&mut self, dxs: [f64; 4], end: [f64; N_JOINTS], speed: f64) -> Result<()> {
+        let dist = dxs.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        if dist < 1e-4 {
+            return Ok(());
+        }
+        let dur = 1.875 * dist / speed;
+        let start = self.r.targets;
+        let s = move |t: f64| {
+            let u = (t / dur).clamp(0.0, 1.0);
+            (
+                u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
+                30.0 * u * u * (1.0 - u) * (1.0 - u) / dur,
+            )
+        };
+        let targets_at = |t: f64, out: &mut [f64]| {
+            let w = s(t).0;
+            for (j, o) in out.iter_mut().enumerate() {
+                *o = start[j] + w * (end[j] - start[j]);
+            }
+        };
+        let speeds_at = |t: f64, _: &crate::physics::sim::State| dxs.map(|d| d * s(t).1);
+        self.r.drive(dur, targets_at, &speeds_at, &end)?;
+        self.r.hold(self.gait.settle_s)?;
+        Ok(())
+    }
+
+    /// A plan from the measured stance to the goal, without carrying it out.
+    pub fn plan(&self) -> Result<Plan> {
+        let planner = self.planner();
+        let start = self.measured_stance(&planner)?;
+        planner
+            .plan(&start, &self.goal)
+            .map_err(|e| Error::gait("climb", e.to_string()))
+    }
+
+    /// Plan from the measured stance and carry the plan out, re-planning when the robot
+    /// drifts from it, until every track rests on the goal level. A plan that does not exist
+    /// is an error naming the stance it could not leave and why.
+    pub fn climb(&mut self) -> Result<()> {
+        let mut replans = 0;
+        loop {
+            let plan: Plan = {
+                let planner = self.planner();
+                let start = self.measured_stance(&planner)?;
+                let out = planner.plan(&start, &self.goal);
+                match out {
+                    Ok(p) => p,
+                    Err(e) => {
+                        return Err(Error::gait("climb", e.to_string()));
+                    }
+                }
+            };
+            self.stats.plans += 1;
+            self.stats.planning_s += plan.planning_s;
+            self.stats.expansions += plan.expansions;
+            let mut drifted = false;
+            for (i, e) in plan.edges.iter().enumerate() {
+                self.execute(&e.motion)?;
+                self.stats.predicted_j += e.energy_j;
+                self.stats.motions += 1;
+                self.stats.log.push(e.motion.describe());
+                if i + 1 < plan.edges.len() {
+                    if let Some(why) = self.drift(&e.to) {
+                        replans += 1;
+                        if replans > self.gait.planner.max_replans {
+                            return Err(Error::gait(
+                                "climb",
+                                format!(
+                                    "drifted from the plan {replans} times (last: {why}); \
+                                     re-plans allowed: {}",
+                                    self.gait.planner.max_replans
+                                ),
+                            ));
+                        }
+                        self.stats.log.push(format!("re-plan: {why}"));
+                        drifted = true;
+                        break;
+                    }
+                }
+            }
+            if !drifted {
+                return Ok(());
+            }
+        }
+    }
+
+    /// Whether every track rests on the goal level now (measured).
+    pub fn at_goal(&self) -> bool {
+        let s = self.r.sim.state();
+        let (tips, wrists) = self.measured_tracks();
+        let _ = s;
+        (0..4).all(|l| {
+            let lo = if tips[l].z < wrists[l].z {
+                tips[l]
+            } else {
+                wrists[l]
+            };
+            let h = self.terrain.height_at(lo.x, lo.y);
+            (h - self.goal.level).abs() < 0.01 && lo.z - h < self.model.track_r + 0.03
+        })
+    }
+
+    /// Let `hook` carry out every control step.
+    pub fn set_hook(&mut self, hook: Box<dyn StepHook + 'a>) {
+        self.r.hook = Some(hook);
+    }
+
+    /// The moves' bookkeeping.
+    pub fn runner(&self) -> &MoveRunner<'a> {
+        &self.r
+    }
+
+    /// Take the trace out.
+    pub fn take_trace(&mut self) -> Vec<TracePoint> {
+        self.r.trace.take().unwrap_or_default()
+    }
+}

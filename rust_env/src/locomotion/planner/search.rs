@@ -1,0 +1,997 @@
+//! The stance graph and its search: weighted A* (`pathfinding`) from a stance to the goal
+//! level, over steps, slides and rolls, each costed by its predicted energy.
+
+use std::cell::RefCell;
+use std::collections::{BTreeMap, HashMap};
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use pathfinding::directed::astar::astar;
+
+use crate::locomotion::planner::model::{leg_of, BodyPose, Placement, PlanModel, LEVEL_TOL_M};
+use crate::locomotion::planner::PlannerParams;
+use crate::physics::sim::N_JOINTS;
+use crate::physics::terrain::Terrain;
+use crate::robot::kinematics::LEG_NAMES;
+
+/// Grid of the graph's nodes: two stances whose tracks are within this along x (m), whose
+/// bodies are within `KEY_BODY_M` and `KEY_PITCH_RAD`, are one node (the first found).
+const KEY_TRACK_M: f64 = 0.02;
+/// See [`KEY_TRACK_M`] (m).
+const KEY_BODY_M: f64 = 0.04;
+/// See [`KEY_TRACK_M`] (rad).
+const KEY_PITCH_RAD: f64 = 0.1;
+
+/// An edge found by the search: its motion, predicted energy (J) and duration (s).
+type EdgeRecord = (Motion, f64, f64);
+/// The expanded stance nearest the goal: its heuristic, key, and the failed checks of its
+/// candidate edges.
+type Nearest = (f64, Key, BTreeMap<&'static str, usize>);
+
+/// Most steps kept per leg and stance (see [`Planner::successors`]).
+const STEPS_PER_LEG: usize = 3;
+/// Least spacing of the steps kept (m).
+const STEP_SPREAD_M: f64 = 0.1;
+
+/// How far a swinging track clears the terrain (m) over its path.
+const AIR_CLEARANCE_M: f64 = 0.005;
+
+/// Most lift poses kept per leg and stance.
+const LIFT_POSES: usize = 12;
+/// Most body poses tried for them.
+const MAX_LIFT_CHECKS: usize = 500;
+
+/// A body pose from which a leg can lift: the joint targets there, and the heat rates of
+/// holding it on four tracks and on the three that stay down (W).
+#[derive(Clone, Debug)]
+struct LiftPose {
+    body: BodyPose,
+    q_shift: [f64; N_JOINTS],
+    h4: f64,
+    h3: f64,
+}
+
+/// A stance of the plan: the four placements, the body pose, the joint angles and the heat
+/// rate of holding it (W).
+#[derive(Clone, Debug)]
+pub struct StanceNode {
+    /// Where each track rests.
+    pub place: [Placement; 4],
+    /// The body pose.
+    pub body: BodyPose,
+    /// Joint angles (rad).
+    pub q: [f64; N_JOINTS],
+    /// Least-heat holding rate (W).
+    pub heat_w: f64,
+}
+
+/// A stance's identity in the graph: each track's tip x (cm) and tilt index, the body pose
+/// on a centimetre / 0.01 rad grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Key {
+    place: [(i32, i8); 4],
+    body: [i32; 4],
+}
+
+/// One motion of a plan.
+#[derive(Clone, Debug)]
+pub enum Motion {
+    /// The body shifts to `body` over the four planted tracks (joint targets `shift`), then
+    /// `leg` swings through `swing` (joint targets; the last puts the track down at `to`).
+    Step {
+        /// The swinging leg.
+        leg: usize,
+        /// Joint targets after the body shift.
+        shift: [f64; N_JOINTS],
+        /// Joint targets of the swing's waypoints: lift, over the terrain, above the
+        /// placement, down.
+        swing: Vec<[f64; N_JOINTS]>,
+    },
+    /// `leg`'s level track slides `dx` along its level (its belt drives, the leg follows to
+    /// `end`), the body still.
+    Slide {
+        /// The sliding leg.
+        leg: usize,
+        /// How far (m, +x forward).
+        dx: f64,
+        /// Joint targets at the end.
+        end: [f64; N_JOINTS],
+    },
+    /// Every track rolls `dx` on its belt, the joints still.
+    Roll {
+        /// How far (m).
+        dx: f64,
+    },
+}
+
+impl Motion {
+    /// A short name for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            Motion::Step { leg, .. } => format!("step {}", LEG_NAMES[*leg]),
+            Motion::Slide { leg, dx, .. } => format!("slide {} {dx:+.2} m", LEG_NAMES[*leg]),
+            Motion::Roll { dx } => format!("roll {dx:+.2} m"),
+        }
+    }
+}
+
+/// An edge of the plan: the motion, the stance it ends in, and its predicted energy and time.
+#[derive(Clone, Debug)]
+pub struct Edge {
+    /// What the robot does.
+    pub motion: Motion,
+    /// Predicted energy (J, eqs. 3-8).
+    pub energy_j: f64,
+    /// Predicted duration (s).
+    pub duration_s: f64,
+    /// The stance it ends in.
+    pub to: StanceNode,
+}
+
+/// A plan: the stance it starts from, its motions, what it predicts, what it took to find.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The start.
+    pub start: StanceNode,
+    /// The motions in order.
+    pub edges: Vec<Edge>,
+    /// Sum of the edges' predicted energy (J).
+    pub predicted_j: f64,
+    /// Sum of their predicted durations (s).
+    pub duration_s: f64,
+    /// Nodes expanded.
+    pub expansions: usize,
+    /// Wall time of the search (s).
+    pub planning_s: f64,
+}
+
+/// Why no plan was found: the stance nearest the goal that the search could not leave, and
+/// how every edge out of it failed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NoPlan {
+    /// Nodes expanded.
+    pub expansions: usize,
+    /// The stance, described.
+    pub stance: String,
+    /// Per check, how many candidate edges out of that stance failed it.
+    pub failures: BTreeMap<&'static str, usize>,
+}
+
+impl std::fmt::Display for NoPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let fails: Vec<String> = self
+            .failures
+            .iter()
+            .map(|(k, v)| format!("{k} x{v}"))
+            .collect();
+        write!(
+            f,
+            "no plan after {} expansions: the stance nearest the goal ({}) could not be left; \
+             its candidate edges failed on: {}",
+            self.expansions,
+            self.stance,
+            if fails.is_empty() {
+                "nothing (no candidates)".to_string()
+            } else {
+                fails.join(", ")
+            }
+        )
+    }
+}
+
+/// Where the climb ends: every track resting on `level`, past `edge_x`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Goal {
+    /// The level (m).
+    pub level: f64,
+    /// The x of the last edge before it (m).
+    pub edge_x: f64,
+}
+
+/// The heuristic's energy of one swing (J; a measured step costs 15-40 J).
+const HEURISTIC_STEP_J: f64 = 10.0;
+/// The heuristic's energy per metre a track's contacts still travel (J/m).
+const HEURISTIC_J_PER_M: f64 = 40.0;
+
+/// The planner over one terrain.
+pub struct Planner<'t> {
+    /// The robot.
+    pub model: &'t PlanModel,
+    /// The terrain.
+    pub terrain: &'t Terrain,
+    /// Its parameters.
+    pub params: PlannerParams,
+    /// How far a planted track is aimed into its surface (m).
+    pub press: f64,
+    /// Joint acceleration limit (rad/s²).
+    pub max_acc: f64,
+    /// Hold after each move (s).
+    pub settle_s: f64,
+    /// Belt speed of a slide (m/s).
+    pub slide_speed: f64,
+    /// Belt speed of a roll (m/s).
+    pub roll_speed: f64,
+    /// Each track's lateral line (world y, m).
+    pub track_y: [f64; 4],
+    /// Friction of the contacts.
+    pub friction: f64,
+    nodes: RefCell<HashMap<Key, StanceNode>>,
+    edges: RefCell<HashMap<(Key, Key), EdgeRecord>>,
+    tally: RefCell<BTreeMap<&'static str, usize>>,
+    /// Print each expansion and why its steps failed (`CRICKET_PLAN_DEBUG`, for tuning).
+    pub debug: bool,
+}
+
+fn round(v: f64, unit: f64) -> i32 {
+    (v / unit).round() as i32
+}
+
+impl<'t> Planner<'t> {
+    /// A planner of `model` over `terrain`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        model: &'t PlanModel,
+        terrain: &'t Terrain,
+        params: PlannerParams,
+        press: f64,
+        max_acc: f64,
+        settle_s: f64,
+        slide_speed: f64,
+        roll_speed: f64,
+        track_y: [f64; 4],
+    ) -> Self {
+        let surface = terrain
+            .boxes
+            .iter()
+            .map(|b| b.friction)
+            .fold(terrain.floor_friction, f64::min);
+        Planner {
+            friction: model.friction.min(surface),
+            model,
+            terrain,
+            params,
+            press,
+            max_acc,
+            settle_s,
+            slide_speed,
+            roll_speed,
+            track_y,
+            nodes: RefCell::new(HashMap::new()),
+            edges: RefCell::new(HashMap::new()),
+            tally: RefCell::new(BTreeMap::new()),
+            debug: std::env::var_os("CRICKET_PLAN_DEBUG").is_some(),
+        }
+    }
+
+    fn tilt_index(&self, tilt: f64) -> i8 {
+        self.params
+            .tilts_rad
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (a.1 - tilt).abs().total_cmp(&(b.1 - tilt).abs()))
+            .map_or(0, |(i, _)| i as i8)
+    }
+
+    fn key(&self, n: &StanceNode) -> Key {
+        Key {
+            place: std::array::from_fn(|l| {
+                (
+                    round(n.place[l].tip.x, KEY_TRACK_M),
+                    self.tilt_index(n.place[l].tilt),
+                )
+            }),
+            body: [
+                round(n.body.x, KEY_BODY_M),
+                round(n.body.y, KEY_BODY_M),
+                round(n.body.z, KEY_BODY_M),
+                round(n.body.pitch, KEY_PITCH_RAD),
+            ],
+        }
+    }
+
+    fn fail(&self, what: &'static str) {
+        *self.tally.borrow_mut().entry(what).or_insert(0) += 1;
+    }
+
+    fn place(&self, leg: usize, x: f64, tilt: f64) -> Option<Placement> {
+        self.model.place(
+            self.terrain,
+            leg,
+            x,
+            self.track_y[leg],
+            tilt,
+            self.press,
+            self.params.min_support_m,
+        )
+    }
+
+    /// A stance from measured track tips, tilts and a body pose: each track snapped to the
+    /// nearest placement (within 3 cm along x), the joint angles by inverse kinematics.
+    pub fn stance_from(
+        &self,
+        tips_x: [f64; 4],
+        tilts: [f64; 4],
+        body: BodyPose,
+    ) -> Result<StanceNode, String> {
+        let mut place: Vec<Placement> = Vec::with_capacity(4);
+        for leg in 0..4 {
+            let tilt = self.params.tilts_rad[self.tilt_index(tilts[leg]) as usize];
+            let x0 = (tips_x[leg] / 0.01).round() * 0.01;
+            let found = [0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03]
+                .iter()
+                .find_map(|d| self.place(leg, x0 + d, tilt))
+                .or_else(|| {
+                    [0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03]
+                        .iter()
+                        .find_map(|d| self.place(leg, x0 + d, 0.0))
+                });
+            match found {
+                Some(p) => place.push(p),
+                None => {
+                    return Err(format!(
+                        "track {} at x = {:.3} (tilt {:.2}) rests on no level the planner knows",
+                        LEG_NAMES[leg], tips_x[leg], tilts[leg]
+                    ))
+                }
+            }
+        }
+        let place: [Placement; 4] = place.try_into().expect("four placements");
+        let mut q = [0.0; N_JOINTS];
+        for leg in 0..4 {
+            let ql = self
+                .model
+                .leg_ik(leg, &body, &place[leg].tip, &place[leg].wrist)
+                .ok_or_else(|| {
+                    format!(
+                        "leg {} cannot reach its track at x = {:.3} from the body at \
+                         ({:.3}, {:.3}, {:.3})",
+                        LEG_NAMES[leg], place[leg].tip.x, body.x, body.y, body.z
+                    )
+                })?;
+            q[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
+        }
+        let placed = [0, 1, 2, 3].map(|l| Some(&place[l]));
+        let heat_w = self
+            .model
+            .holding(&body, &q, &placed, self.friction, 0.0)
+            .map_or(0.0, |h| h.0);
+        Ok(StanceNode {
+            place,
+            body,
+            q,
+            heat_w,
+        })
+    }
+
+    fn at_goal(&self, n: &StanceNode, goal: &Goal) -> bool {
+        n.place.iter().all(|p| {
+            (p.level - goal.level).abs() < 2.0 * LEVEL_TOL_M
+                && p.contacts.iter().all(|c| c.x >= goal.edge_x)
+        })
+    }
+
+    /// Estimate of the energy still needed (J): each track not yet on the goal level needs
+    /// a swing (`HEURISTIC_STEP_J`), and each track's contacts must still travel to the far
+    /// side of the goal edge (`HEURISTIC_J_PER_M`). Not a lower bound: weighted A* trades
+    /// optimality for speed anyway, and the weight is in `heuristic_weight`.
+    fn heuristic(&self, n: &StanceNode, goal: &Goal) -> f64 {
+        n.place
+            .iter()
+            .map(|p| {
+                let off = (p.level - goal.level).abs() >= 2.0 * LEVEL_TOL_M;
+                let x = p.contacts.iter().map(|c| c.x).fold(f64::INFINITY, f64::min);
+                let dist = (goal.edge_x + 0.01 - x).max(0.0);
+                f64::from(u8::from(off)) * HEURISTIC_STEP_J + dist * HEURISTIC_J_PER_M
+            })
+            .sum()
+    }
+
+    /// The body's preferred height and pitch over a set of placements, at body x `x`: the
+    /// least-squares line through the tracks' axis ends, `body_height_m` above it.
+    fn body_line(&self, place: &[&Placement]) -> (f64, f64, f64) {
+        let pts: Vec<Vector3<f64>> = place.iter().flat_map(|p| [p.tip, p.wrist]).collect();
+        let n = pts.len() as f64;
+        let mx = pts.iter().map(|p| p.x).sum::<f64>() / n;
+        let mz = pts.iter().map(|p| p.z).sum::<f64>() / n;
+        let sxx: f64 = pts.iter().map(|p| (p.x - mx).powi(2)).sum();
+        let sxz: f64 = pts.iter().map(|p| (p.x - mx) * (p.z - mz)).sum();
+        let slope = if sxx > 1e-9 { sxz / sxx } else { 0.0 };
+        (mx, mz, slope)
+    }
+
+    fn all_ik(&self, body: &BodyPose, place: &[&Placement; 4]) -> Option<[f64; N_JOINTS]> {
+        let mut q = [0.0; N_JOINTS];
+        for leg in 0..4 {
+            let ql = self
+                .model
+                .leg_ik(leg, body, &place[leg].tip, &place[leg].wrist)?;
+            q[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
+        }
+        Some(q)
+    }
+
+    fn with_leg(q: &[f64; N_JOINTS], leg: usize, ql: &[f64; 4]) -> [f64; N_JOINTS] {
+        let mut out = *q;
+        out[leg * 4..leg * 4 + 4].copy_from_slice(ql);
+        out
+    }
+
+    fn clear(&self, body: &BodyPose, q: &[f64; N_JOINTS], planted: [bool; 4]) -> bool {
+        self.clear_by(body, q, planted, AIR_CLEARANCE_M)
+    }
+
+    /// [`Planner::clear`] with a track in the air clearing the terrain by `air` (m; negative:
+    /// touching it, as a track does when it leaves or reaches a surface).
+    fn clear_by(&self, body: &BodyPose, q: &[f64; N_JOINTS], planted: [bool; 4], air: f64) -> bool {
+        self.model.clear(
+            self.terrain,
+            body,
+            q,
+            planted,
+            self.press,
+            self.params.body_clearance_m,
+            self.params.link_clearance_m,
+            air,
+        )
+    }
+
+    /// The swing of `leg` from `a` to `b` with the body at `body` and the other legs at `q`:
+    /// joint targets of its waypoints, the highest tip lift (m), or the check that failed.
+    fn swing(
+        &self,
+        body: &BodyPose,
+        q: &[f64; N_JOINTS],
+        leg: usize,
+        a: &Placement,
+        b: &Placement,
+    ) -> Result<(Vec<[f64; N_JOINTS]>, f64), &'static str> {
+        let c = self.params.clearance_m;
+        let r = self.model.track_r;
+        let xs = [a.tip.x, a.wrist.x, b.tip.x, b.wrist.x];
+        let lo = xs.iter().cloned().fold(f64::INFINITY, f64::min) - 0.02;
+        let hi = xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + 0.02;
+        let top = self.terrain.max_height_between(lo, hi, self.track_y[leg]);
+        let z_top = top + r + c;
+        let up = Vector3::z();
+        let lift_a = (a.tip.z.max(a.wrist.z) + c).max(z_top) - a.tip.z.max(a.wrist.z);
+        let over_b = z_top - b.tip.z.max(b.wrist.z);
+        let ends: Vec<(Vector3<f64>, Vector3<f64>)> = vec![
+            (a.tip + up * c.min(lift_a), a.wrist + up * c.min(lift_a)),
+            (a.tip + up * lift_a, a.wrist + up * lift_a),
+            (
+                b.tip + up * over_b.max(0.02),
+                b.wrist + up * over_b.max(0.02),
+            ),
+            (b.tip + up * 0.02, b.wrist + up * 0.02),
+            (b.tip, b.wrist),
+        ];
+        let mut out = Vec::with_capacity(ends.len());
+        let mut prev = leg_of(q, leg);
+        let mut planted = [true; 4];
+        planted[leg] = false;
+        for (i, (tip, wrist)) in ends.iter().enumerate() {
+            let ql = self
+                .model
+                .leg_ik(leg, body, tip, wrist)
+                .ok_or("swing reach")?;
+            let full = Self::with_leg(q, leg, &ql);
+            let last = i + 1 == ends.len();
+            if !last {
+                // Leaving and reaching a surface the track may touch it (the lift straight
+                // up along a riser it stands against); over the terrain it clears it.
+                let near = i == 0 || i + 2 == ends.len();
+                let air = if near {
+                    -0.003 - self.press
+                } else {
+                    AIR_CLEARANCE_M
+                };
+                if !self.clear_by(body, &full, planted, air) {
+                    return Err("swing clearance");
+                }
+                // Half way in joint space from the previous waypoint.
+                let mid: [f64; 4] = std::array::from_fn(|j| 0.5 * (prev[j] + ql[j]));
+                let air = if i == 0 {
+                    -0.003 - self.press
+                } else {
+                    AIR_CLEARANCE_M
+                };
+                if !self.clear_by(body, &Self::with_leg(q, leg, &mid), planted, air) {
+                    return Err("swing clearance");
+                }
+            }
+            prev = ql;
+            out.push(full);
+        }
+        Ok((out, lift_a.max(over_b)))
+    }
+
+    /// Body poses from which `leg` can lift out of stance `n`: the four tracks reached and
+    /// clear, the three others holding the robot with the margin, nearest the present pose
+    /// first (at most `LIFT_POSES`, one per body shift along x and y).
+    fn lift_poses(&self, n: &StanceNode, leg: usize) -> Result<Vec<LiftPose>, &'static str> {
+        let p = &self.params;
+        let mut three: [Option<&Placement>; 4] = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
+        three[leg] = None;
+        let need = p.min_margin_m + p.lift_margin_m;
+        // Where the COM would be after a body shift (dx, dy): about 70 % of the shift moves
+        // it (the tracks stay put). Shifts whose estimate falls 3 cm short are skipped.
+        let com0 = self.model.com(&n.body, &n.q);
+        let steps = (p.max_body_shift_m / p.body_step_m).floor() as i32;
+        let mut shifts: Vec<(f64, f64)> = Vec::new();
+        for k in -steps..=steps {
+            for &dy in &p.side_shifts_m {
+                let dx = k as f64 * p.body_step_m;
+                let com = com0 + Vector3::new(0.7 * dx, 0.7 * dy, 0.0);
+                if PlanModel::margin(&com, &three) >= need - 0.03 {
+                    shifts.push((dx, dy));
+                }
+            }
+        }
+        if shifts.is_empty() {
+            return Err("margin");
+        }
+        shifts.sort_by(|a, b| {
+            (a.0.abs() + 2.0 * a.1.abs()).total_cmp(&(b.0.abs() + 2.0 * b.1.abs()))
+        });
+        let before: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
+        let (mx, mz, slope) = self.body_line(&before);
+        let mut first_fail = "reach";
+        let mut out = Vec::new();
+        let mut checks = 0;
+        'shift: for (dx, dy) in shifts {
+            let x = n.body.x + dx;
+            let y = n.body.y + dy;
+            let z_line = mz + slope * (x - mx) + p.body_height_m;
+            let pitch0 = slope.atan();
+            for &dp in &p.body_dpitch_rad {
+                for &dz in &p.body_dz_m {
+                    checks += 1;
+                    if checks > MAX_LIFT_CHECKS || out.len() >= LIFT_POSES {
+                        break 'shift;
+                    }
+                    let body = BodyPose {
+                        x,
+                        y,
+                        z: z_line + dz,
+                        pitch: pitch0 + dp,
+                    };
+                    let Some(q_shift) = self.all_ik(&body, &before) else {
+                        continue;
+                    };
+                    if PlanModel::margin(&self.model.com(&body, &q_shift), &three) < need {
+                        first_fail = "margin";
+                        continue;
+                    }
+                    if !self.clear(&body, &q_shift, [true; 4]) {
+                        if self.debug {
+                            eprintln!(
+                                "      lift pose {body:.2?}: {:?}",
+                                self.model.collision(
+                                    self.terrain,
+                                    &body,
+                                    &q_shift,
+                                    [true; 4],
+                                    self.press,
+                                    p.body_clearance_m,
+                                    p.link_clearance_m,
+                                    AIR_CLEARANCE_M
+                                )
+                            );
+                        }
+                        first_fail = "clearance";
+                        continue;
+                    }
+                    // The shift itself: half way in joint space.
+                    let mid: [f64; N_JOINTS] = std::array::from_fn(|j| 0.5 * (n.q[j] + q_shift[j]));
+                    let mid_body = BodyPose {
+                        x: 0.5 * (n.body.x + body.x),
+                        y: 0.5 * (n.body.y + body.y),
+                        z: 0.5 * (n.body.z + body.z),
+                        pitch: 0.5 * (n.body.pitch + body.pitch),
+                    };
+                    if !self.clear(&mid_body, &mid, [true; 4]) {
+                        first_fail = "clearance";
+                        continue;
+                    }
+                    let four = before.map(Some);
+                    let Some((h4, _)) =
+                        self.model
+                            .holding(&body, &q_shift, &four, self.friction, p.min_normal_n)
+                    else {
+                        first_fail = "equilibrium";
+                        continue;
+                    };
+                    let Some((h3, _)) =
+                        self.model
+                            .holding(&body, &q_shift, &three, self.friction, p.min_normal_n)
+                    else {
+                        first_fail = "equilibrium";
+                        continue;
+                    };
+                    out.push(LiftPose {
+                        body,
+                        q_shift,
+                        h4,
+                        h3,
+                    });
+                    continue 'shift;
+                }
+            }
+        }
+        if out.is_empty() {
+            self.fail(first_fail);
+            return Err(first_fail);
+        }
+        Ok(out)
+    }
+
+    /// The step of `leg` from stance `n` to placement `to`, from the first of `poses` that
+    /// lets it land: the edge.
+    fn step(
+        &self,
+        n: &StanceNode,
+        leg: usize,
+        to: &Placement,
+        poses: &[LiftPose],
+    ) -> Result<Edge, &'static str> {
+        let p = &self.params;
+        let mut three: [Option<&Placement>; 4] = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
+        three[leg] = None;
+        let need = p.min_margin_m + p.lift_margin_m;
+        let mut after: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
+        after[leg] = to;
+        let com0 = self.model.com(&n.body, &n.q);
+        let mut first_fail = "reach";
+        for lp in poses {
+            let body = lp.body;
+            let Some(ql) = self.model.leg_ik(leg, &body, &to.tip, &to.wrist) else {
+                continue;
+            };
+            let q_land = Self::with_leg(&lp.q_shift, leg, &ql);
+            if PlanModel::margin(&self.model.com(&body, &q_land), &three) < need {
+                first_fail = "margin";
+                continue;
+            }
+            if !self.clear(&body, &q_land, [true; 4]) {
+                first_fail = "clearance";
+                continue;
+            }
+            let (swing, lift) = match self.swing(&body, &lp.q_shift, leg, &n.place[leg], to) {
+                Ok(s) => s,
+                Err(e) => {
+                    first_fail = e;
+                    continue;
+                }
+            };
+            // Margins along the swing (the leg's mass moves the COM).
+            if swing[..swing.len() - 1]
+                .iter()
+                .any(|qs| PlanModel::margin(&self.model.com(&body, qs), &three) < need)
+            {
+                first_fail = "margin";
+                continue;
+            }
+            let four_b = after.map(Some);
+            let Some((h4b, _)) =
+                self.model
+                    .holding(&body, &q_land, &four_b, self.friction, p.min_normal_n)
+            else {
+                first_fail = "equilibrium";
+                continue;
+            };
+            // Energy: holding heat over each move's duration, plus positive work.
+            let t_shift =
+                PlanModel::move_time(&n.q, &lp.q_shift, self.max_acc, 0.05) + self.settle_s;
+            let mut t_swing = 0.0;
+            let mut prev = lp.q_shift;
+            for wp in &swing {
+                t_swing += PlanModel::move_time(&prev, wp, self.max_acc, 0.05);
+                prev = *wp;
+            }
+            t_swing += self.settle_s;
+            let com_b = self.model.com(&body, &lp.q_shift);
+            let weight = self.model.mass * self.model.g;
+            let leg_share = self.model.leg_mass(leg) / self.model.mass;
+            let lift_work = (com_b.z - com0.z).max(0.0) * weight + leg_share * weight * lift * 0.6;
+            let energy = 0.5 * (n.heat_w + lp.h4) * t_shift + lp.h3 * t_swing + lift_work;
+            let to_node = StanceNode {
+                place: std::array::from_fn(|l| after[l].clone()),
+                body,
+                q: q_land,
+                heat_w: h4b,
+            };
+            return Ok(Edge {
+                motion: Motion::Step {
+                    leg,
+                    shift: lp.q_shift,
+                    swing,
+                },
+                energy_j: energy,
+                duration_s: t_shift + t_swing,
+                to: to_node,
+            });
+        }
+        self.fail(first_fail);
+        Err(first_fail)
+    }
+
+    fn slide(&self, n: &StanceNode, leg: usize, dx: f64) -> Option<Edge> {
+        let a = &n.place[leg];
+        if a.tilt != 0.0 {
+            return None;
+        }
+        let b = self.place(leg, a.tip.x + dx, 0.0)?;
+        if (b.level - a.level).abs() > LEVEL_TOL_M {
+            return None;
+        }
+        let mid = self.place(leg, a.tip.x + 0.5 * dx, 0.0)?;
+        let qm = self.model.leg_ik(leg, &n.body, &mid.tip, &mid.wrist)?;
+        let ql = self.model.leg_ik(leg, &n.body, &b.tip, &b.wrist)?;
+        let end = Self::with_leg(&n.q, leg, &ql);
+        if !self.clear(&n.body, &Self::with_leg(&n.q, leg, &qm), [true; 4])
+            || !self.clear(&n.body, &end, [true; 4])
+        {
+            self.fail("slide clearance");
+            return None;
+        }
+        let mut place = n.place.clone();
+        place[leg] = b;
+        let four = [0, 1, 2, 3].map(|l| Some(&place[l]));
+        if PlanModel::margin(&self.model.com(&n.body, &end), &four) < self.params.min_margin_m {
+            self.fail("slide margin");
+            return None;
+        }
+        let (h, _) = self.model.holding(
+            &n.body,
+            &end,
+            &four,
+            self.friction,
+            self.params.min_normal_n,
+        )?;
+        let t = 1.875 * dx.abs() / self.slide_speed + self.settle_s;
+        let load = self.model.mass * self.model.g / 4.0;
+        let energy = 0.5 * (n.heat_w + h) * t + self.params.rolling_resistance * load * dx.abs();
+        Some(Edge {
+            motion: Motion::Slide { leg, dx, end },
+            energy_j: energy,
+            duration_s: t,
+            to: StanceNode {
+                place,
+                body: n.body,
+                q: end,
+                heat_w: h,
+            },
+        })
+    }
+
+    fn roll(&self, n: &StanceNode, dx: f64) -> Option<Edge> {
+        if n.place.iter().any(|p| p.tilt != 0.0) {
+            return None;
+        }
+        let mut place = Vec::with_capacity(4);
+        for leg in 0..4 {
+            let a = &n.place[leg];
+            for f in [0.5, 1.0] {
+                let b = self.place(leg, a.tip.x + f * dx, 0.0)?;
+                if (b.level - a.level).abs() > LEVEL_TOL_M {
+                    return None;
+                }
+                if f == 1.0 {
+                    place.push(b);
+                }
+            }
+        }
+        let place: [Placement; 4] = place.try_into().ok()?;
+        let body = BodyPose {
+            x: n.body.x + dx,
+            ..n.body
+        };
+        let mid = BodyPose {
+            x: n.body.x + 0.5 * dx,
+            ..n.body
+        };
+        if !self.clear(&mid, &n.q, [true; 4]) || !self.clear(&body, &n.q, [true; 4]) {
+            self.fail("roll clearance");
+            return None;
+        }
+        let four = [0, 1, 2, 3].map(|l| Some(&place[l]));
+        let (h, _) =
+            self.model
+                .holding(&body, &n.q, &four, self.friction, self.params.min_normal_n)?;
+        let t = 1.875 * dx.abs() / self.roll_speed + self.settle_s;
+        let weight = self.model.mass * self.model.g;
+        let energy = 0.5 * (n.heat_w + h) * t + self.params.rolling_resistance * weight * dx.abs();
+        Some(Edge {
+            motion: Motion::Roll { dx },
+            energy_j: energy,
+            duration_s: t,
+            to: StanceNode {
+                place,
+                body,
+                q: n.q,
+                heat_w: h,
+            },
+        })
+    }
+
+    /// Every edge out of `n`, in a fixed order.
+    pub fn successors(&self, n: &StanceNode) -> Vec<Edge> {
+        let p = &self.params;
+        let mut out = Vec::new();
+        for &dx in &p.rolls_m {
+            out.extend(self.roll(n, dx));
+        }
+        for leg in 0..4 {
+            for &dx in &p.slides_m {
+                out.extend(self.slide(n, leg, dx));
+            }
+        }
+        for (leg, name) in LEG_NAMES.iter().enumerate() {
+            let poses = match self.lift_poses(n, leg) {
+                Ok(p) => p,
+                Err(why) => {
+                    if self.debug {
+                        eprintln!("    {name} cannot lift: {why}");
+                    }
+                    continue;
+                }
+            };
+            if self.debug {
+                eprintln!("    {} lifts from {} poses", LEG_NAMES[leg], poses.len());
+            }
+            let x0 = n.place[leg].tip.x;
+            let k_lo = -((p.max_back_step_m / p.lattice_m).floor() as i32);
+            let k_hi = (p.max_step_m / p.lattice_m).floor() as i32;
+            // Farthest first; kept: the farthest feasible step and the next ones at least
+            // `STEP_SPREAD_M` nearer, at most `STEPS_PER_LEG` (a lattice step of a few cm
+            // makes many near-equal edges).
+            let mut kept: Vec<f64> = Vec::new();
+            for k in (k_lo..=k_hi).rev() {
+                if k == 0 || kept.len() >= STEPS_PER_LEG {
+                    continue;
+                }
+                let x = x0 + k as f64 * p.lattice_m;
+                if kept.last().is_some_and(|&xk| xk - x < STEP_SPREAD_M) {
+                    continue;
+                }
+                // The first tilt (in the configured order) that rests there and steps; at
+                // most two tried.
+                let mut tried = 0;
+                for &tilt in &p.tilts_rad {
+                    let Some(to) = self.place(leg, x, tilt) else {
+                        continue;
+                    };
+                    tried += 1;
+                    match self.step(n, leg, &to, &poses) {
+                        Ok(e) => {
+                            out.push(e);
+                            kept.push(x);
+                            break;
+                        }
+                        Err(why) if self.debug => eprintln!(
+                            "    {} to x {:.2} tilt {tilt:.1} (level {:.2}): {why}",
+                            LEG_NAMES[leg], x, to.level
+                        ),
+                        Err(_) => {}
+                    }
+                    if tried >= 2 {
+                        break;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Search for the plan of least cost from `start` to `goal`.
+    pub fn plan(&self, start: &StanceNode, goal: &Goal) -> Result<Plan, NoPlan> {
+        let t0 = Instant::now();
+        self.nodes.borrow_mut().clear();
+        self.edges.borrow_mut().clear();
+        let k0 = self.key(start);
+        self.nodes.borrow_mut().insert(k0, start.clone());
+        let expansions = RefCell::new(0usize);
+        // The expanded stance nearest the goal (least heuristic, then latest), and how its
+        // edges failed.
+        let nearest: RefCell<Option<Nearest>> = RefCell::new(None);
+        let w = self.params.heuristic_weight;
+        let result = astar(
+            &k0,
+            |k| {
+                let mut e = expansions.borrow_mut();
+                if *e >= self.params.max_expansions {
+                    return Vec::new();
+                }
+                *e += 1;
+                let n = self.nodes.borrow()[k].clone();
+                self.tally.borrow_mut().clear();
+                let h = self.heuristic(&n, goal);
+                if self.debug {
+                    eprintln!("expand {}: h {h:.1}: {}", *e, self.describe(&n));
+                }
+                let succ = self.successors(&n);
+                if self.debug {
+                    let names: Vec<String> = succ
+                        .iter()
+                        .map(|s| format!("{} {:.0}J", s.motion.describe(), s.energy_j))
+                        .collect();
+                    eprintln!("  -> {}", names.join(", "));
+                }
+                {
+                    let mut best = nearest.borrow_mut();
+                    if best.as_ref().is_none_or(|b| h <= b.0) {
+                        *best = Some((h, *k, self.tally.borrow().clone()));
+                    }
+                }
+                let mut out = Vec::with_capacity(succ.len());
+                for e in succ {
+                    let kk = self.key(&e.to);
+                    let cost = e.energy_j + self.params.time_weight_j_per_s * e.duration_s;
+                    let c = (cost * 1000.0).round().max(1.0) as u64;
+                    self.edges
+                        .borrow_mut()
+                        .insert((*k, kk), (e.motion.clone(), e.energy_j, e.duration_s));
+                    self.nodes.borrow_mut().entry(kk).or_insert(e.to);
+                    out.push((kk, c));
+                }
+                out
+            },
+            |k| {
+                let n = &self.nodes.borrow()[k];
+                (w * self.heuristic(n, goal) * 1000.0) as u64
+            },
+            |k| self.at_goal(&self.nodes.borrow()[k], goal),
+        );
+        let expansions = *expansions.borrow();
+        let Some((path, _)) = result else {
+            let best = nearest.borrow().clone();
+            let (stance, failures) = match best {
+                Some((_, k, f)) => (self.describe(&self.nodes.borrow()[&k]), f),
+                None => (self.describe(start), BTreeMap::new()),
+            };
+            return Err(NoPlan {
+                expansions,
+                stance,
+                failures,
+            });
+        };
+        let mut edges = Vec::with_capacity(path.len());
+        for pair in path.windows(2) {
+            let (motion, energy_j, duration_s) = self.edges.borrow()[&(pair[0], pair[1])].clone();
+            edges.push(Edge {
+                motion,
+                energy_j,
+                duration_s,
+                to: self.nodes.borrow()[&pair[1]].clone(),
+            });
+        }
+        Ok(Plan {
+            start: start.clone(),
+            predicted_j: edges.iter().map(|e| e.energy_j).sum(),
+            duration_s: edges.iter().map(|e| e.duration_s).sum(),
+            edges,
+            expansions,
+            planning_s: t0.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// A stance in words: each track's tip x, level and tilt, the body pose.
+    pub fn describe(&self, n: &StanceNode) -> String {
+        let tracks: Vec<String> = (0..4)
+            .map(|l| {
+                format!(
+                    "{} x {:.2} on {:.2} tilt {:.1}",
+                    LEG_NAMES[l], n.place[l].tip.x, n.place[l].level, n.place[l].tilt
+                )
+            })
+            .collect();
+        format!(
+            "{}; body at x {:.2}, y {:.2}, z {:.2}, pitch {:.2}",
+            tracks.join(", "),
+            n.body.x,
+            n.body.y,
+            n.body.z,
+            n.body.pitch
+        )
+    }
+}

@@ -1,0 +1,200 @@
+//! The search-based planner's model and search, without physics: where a track may rest, the
+//! inverse kinematics of a stance, the equilibrium and margin checks, a plan on flat ground
+//! (deterministic), and a "no plan" that names the stance it could not leave.
+mod common;
+
+use common::{robot_config, sim_config, CONFIG_DIR};
+use cricket_env::locomotion::params::GaitParams;
+use cricket_env::locomotion::planner::model::{BodyPose, PlanModel};
+use cricket_env::locomotion::planner::search::{Goal, Motion, Planner, StanceNode};
+use cricket_env::physics::sim::UrdfModel;
+use cricket_env::physics::terrain::{StairsSpec, Terrain};
+
+fn gait() -> GaitParams {
+    GaitParams::from_file(format!("{CONFIG_DIR}/gait/climb.yaml")).expect("gait")
+}
+
+fn model(g: &GaitParams) -> PlanModel {
+    let robot = robot_config();
+    let urdf = UrdfModel::load(&robot).expect("urdf");
+    PlanModel::new(&robot, &sim_config(), &urdf, &g.climb_posture_fl).expect("model")
+}
+
+fn planner<'a>(m: &'a PlanModel, t: &'a Terrain, g: &GaitParams) -> Planner<'a> {
+    let y = g.foot_y_m;
+    Planner::new(
+        m,
+        t,
+        g.planner.clone(),
+        g.press_m,
+        g.max_joint_acc_rad_s2,
+        g.settle_s,
+        g.slide_speed_m_s,
+        g.roll_speed_m_s.unwrap_or(g.slide_speed_m_s),
+        [y, -y, y, -y],
+    )
+}
+
+/// The climbing posture standing level on the floor with the body at `x`: tips 0.47 m ahead
+/// of and behind the body centre, 0.163 m below it (`configs/gait/climb.yaml`).
+fn posture_stance(p: &Planner, x: f64, press: f64) -> StanceNode {
+    let z = p.model.track_r - press + 0.163;
+    p.stance_from(
+        [x + 0.47, x + 0.47, x - 0.47, x - 0.47],
+        [0.0; 4],
+        BodyPose {
+            x,
+            y: 0.0,
+            z,
+            pitch: 0.0,
+        },
+    )
+    .expect("stance")
+}
+
+fn one_step(rise_ht: f64) -> Terrain {
+    Terrain::stairs(&StairsSpec {
+        rise_ht,
+        ..StairsSpec::default()
+    })
+    .unwrap()
+}
+
+#[test]
+fn a_level_track_needs_its_support_and_no_riser_under_it() {
+    let g = gait();
+    let m = model(&g);
+    let t = one_step(1.0); // riser at x = 1.0, tread 0.1 m high
+    let place = |leg, x, tilt| m.place(&t, leg, x, 0.249, tilt, 0.005, 0.12);
+    // A front track on the floor, its tip against the riser: rests on the floor.
+    let p = place(0, 0.95, 0.0).expect("on the floor");
+    assert!(p.level.abs() < 1e-9 && p.contacts.len() == 2);
+    // Its tip 5 cm onto the tread: 5 cm of support is less than 12.
+    assert!(place(0, 1.05, 0.0).is_none());
+    // 20 cm onto the tread: rests on the tread from the edge to the tip.
+    let p = place(0, 1.2, 0.0).expect("on the tread");
+    assert!((p.level - 0.1).abs() < 1e-9);
+    let xs: Vec<f64> = p.contacts.iter().map(|c| c.x).collect();
+    assert!(
+        (xs[0] - 1.2).abs() < 1e-9 && (xs[1] - 1.0).abs() < 0.011,
+        "{xs:?}"
+    );
+    // A rear track (pointing back) with its tip on the floor and its wrist over the riser
+    // would cut into the step.
+    assert!(place(2, 0.9, 0.0).is_none());
+    // Tilted tip down, a track rests on its tip's rounded end alone.
+    let p = place(2, 0.7, 0.6).expect("tilted");
+    assert_eq!(p.contacts.len(), 1);
+    assert!(p.wrist.z > p.tip.z + 0.1);
+}
+
+#[test]
+fn the_ik_of_the_posture_stance_gives_back_the_posture() {
+    let g = gait();
+    let m = model(&g);
+    let t = Terrain::flat(0.8);
+    let p = planner(&m, &t, &g);
+    let n = posture_stance(&p, 0.0, 0.0);
+    for leg in 0..4 {
+        for j in 0..4 {
+            let d = n.q[leg * 4 + j] - m.seeds[leg][j];
+            // The tips snap to the centimetre.
+            assert!(d.abs() < 0.05, "leg {leg} joint {j}: {d}");
+        }
+    }
+    assert!(n.heat_w > 0.0);
+}
+
+#[test]
+fn a_com_outside_the_support_has_no_holding_forces() {
+    let g = gait();
+    let m = model(&g);
+    let t = Terrain::flat(0.8);
+    let p = planner(&m, &t, &g);
+    let n = posture_stance(&p, 0.0, g.press_m);
+    let four = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
+    let com = m.com(&n.body, &n.q);
+    assert!(PlanModel::margin(&com, &four) > 0.2);
+    assert!(m.holding(&n.body, &n.q, &four, 0.8, 2.0).is_some());
+    // The same joint angles with the body (and so the COM) 0.8 m ahead of the tracks.
+    let ahead = BodyPose { x: 0.8, ..n.body };
+    let com = m.com(&ahead, &n.q);
+    assert!(PlanModel::margin(&com, &four) < 0.0);
+    assert!(m.holding(&ahead, &n.q, &four, 0.8, 2.0).is_none());
+}
+
+#[test]
+fn a_plan_on_flat_ground_rolls_and_is_the_same_every_time() {
+    let g = gait();
+    let m = model(&g);
+    let t = Terrain::flat(0.8);
+    let p = planner(&m, &t, &g);
+    let start = posture_stance(&p, 0.0, g.press_m);
+    // The goal: every contact past x = 1.0 (the rear tracks' contacts start at -0.47).
+    let goal = Goal {
+        level: 0.0,
+        edge_x: 1.0,
+    };
+    let a = p.plan(&start, &goal).expect("a plan");
+    let b = p.plan(&start, &goal).expect("a plan");
+    assert!(a
+        .edges
+        .iter()
+        .all(|e| matches!(e.motion, Motion::Roll { .. })));
+    let rolled: f64 = a
+        .edges
+        .iter()
+        .map(|e| match e.motion {
+            Motion::Roll { dx } => dx,
+            _ => 0.0,
+        })
+        .sum();
+    assert!(rolled >= 1.47, "rolled {rolled}");
+    assert!(a.predicted_j > 0.0);
+    let names = |p: &cricket_env::locomotion::planner::search::Plan| {
+        p.edges
+            .iter()
+            .map(|e| (e.motion.describe(), e.energy_j.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(names(&a), names(&b));
+}
+
+#[test]
+fn no_plan_names_the_stance_it_could_not_leave() {
+    let mut g = gait();
+    g.planner.max_expansions = 20;
+    let m = model(&g);
+    // A 0.8 m wall: nothing reaches its top.
+    let t = one_step(8.0);
+    let p = planner(&m, &t, &g);
+    let start = posture_stance(&p, 1.0 - 0.52, g.press_m);
+    let e = p
+        .plan(
+            &start,
+            &Goal {
+                level: 0.8,
+                edge_x: 1.0,
+            },
+        )
+        .expect_err("no plan");
+    let msg = e.to_string();
+    assert!(msg.contains("could not be left"), "{msg}");
+    assert!(msg.contains("fl x") && msg.contains("body at"), "{msg}");
+    assert!(!e.failures.is_empty(), "{msg}");
+}
+
+#[test]
+fn planner_parameters_are_checked_by_name() {
+    let text = std::fs::read_to_string(format!("{CONFIG_DIR}/gait/climb.yaml")).unwrap();
+    let bad = format!("{text}\nplanner: {{heuristic_weight: 0.5}}\n");
+    let e = GaitParams::from_yaml(&bad, "climb.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("planner.heuristic_weight"), "{e}");
+    let unknown = format!("{text}\nplanner: {{lattice: 0.02}}\n");
+    let e = GaitParams::from_yaml(&unknown, "climb.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("lattice"), "{e}");
+}
