@@ -55,3 +55,23 @@ roll_speed_m_s: 0.2          # peak belt speed of a roll (all four tracks togeth
 # --dr 8); a coordinate search over five Phase 1 values from there kept them all (body_height_m 0.28
 # scored higher on 16 randomised robots but climbed fewer of the 45 corners).
 step_up: {lift_margin_m: 0.01, max_side_shift_m: 0.15, min_supported_track_m: 0.15, foot_y_m: 0.25, body_height_m: 0.28, body_ahead_m: 0.14, front_reach_m: 0.28}
+# The search-based planner (rust_env/src/locomotion/planner/, PlannerParams): off, so climbs use the
+# rule-based gait above. ASSUMPTIONS, set by hand while building the planner (cargo run --release
+# --example plan_step -- <rises>): the lattice and the body poses it searches, its clearances and
+# margins (the rule-based gait's, a little looser), and weighted A*'s weight; not yet tuned by any grid.
+planner:
+  enabled: false            # true: run_climb and `cargo run --example climb` (CRICKET_CLIMB_PLANNER=search) plan by search
+  lattice_m: 0.04           # spacing of the candidate track placements along x
+  max_step_m: 0.45          # longest swing (the rule-based gait's max_step_m)
+  max_back_step_m: 0.2      # longest backward swing (staggering the front tracks before a rear lift)
+  tilts_rad: [0.0, 0.3, 0.6, 0.9, 1.2, -0.3]  # tip-down tilts of a planted track (negative: resting on its wrist end)
+  clearance_m: 0.05         # swing clearance over the terrain under the path (clearance_m above)
+  min_margin_m: 0.02        # every stance and lift (min_stability_margin_m above)
+  lift_margin_m: 0.03       # extra margin planned for a lift (the joints' compliance eats some)
+  body_clearance_m: 0.03
+  link_clearance_m: 0.01
+  min_support_m: 0.12       # a level track rests on at least this much of its length
+  body_height_m: 0.17       # body centre above the tracks' mean axis line (the climbing posture: 0.163)
+  max_body_shift_m: 0.3
+  heuristic_weight: 5.0     # weighted A* (1 = A*)
+  max_expansions: 3000

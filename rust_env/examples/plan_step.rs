@@ -1,4 +1,5 @@
-//! Plan (without carrying it out) a climb of one step: `cargo run --release --example plan_step -- 2`.
+//! Plan (without carrying it out) a climb of one step: `cargo run --release --example plan_step -- 2`
+//! (rises in h_t; `PLAN_DOWN=1` descends them, `PLAN_EXP` sets the search's expansions, 200).
 use cricket_env::locomotion::climb::stairs_climb_setup;
 use cricket_env::locomotion::planner::execute::SearchClimber;
 use cricket_env::physics::terrain::StairsSpec;
@@ -12,6 +13,7 @@ fn main() {
     for &rise in &args {
         let stairs = StairsSpec {
             rise_ht: rise,
+            descending: std::env::var_os("PLAN_DOWN").is_some(),
             ..StairsSpec::default()
         };
         let (mut sim, mut g) = stairs_climb_setup(std::path::Path::new(dir), stairs).unwrap();

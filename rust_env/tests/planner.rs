@@ -187,6 +187,8 @@ fn no_plan_names_the_stance_it_could_not_leave() {
 #[test]
 fn planner_parameters_are_checked_by_name() {
     let text = std::fs::read_to_string(format!("{CONFIG_DIR}/gait/climb.yaml")).unwrap();
+    // The file without its own `planner:` section.
+    let text = text.split("\nplanner:").next().unwrap().to_string();
     let bad = format!("{text}\nplanner: {{heuristic_weight: 0.5}}\n");
     let e = GaitParams::from_yaml(&bad, "climb.yaml")
         .unwrap_err()
@@ -197,4 +199,64 @@ fn planner_parameters_are_checked_by_name() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("lattice"), "{e}");
+}
+
+/// The robot in the climbing posture on flat ground, settled.
+fn flat_sim(g: &GaitParams) -> cricket_env::Simulation {
+    let mut robot = robot_config();
+    robot.initial_posture_fl = g.climb_posture_fl;
+    let mut cfg = sim_config();
+    cfg.terrain = cricket_env::TerrainKind::Flat;
+    let mut sim = cricket_env::Simulation::new(robot, cfg).expect("simulation");
+    let q0 = sim.state().q_target;
+    for _ in 0..25 {
+        sim.step(&q0, &[0.0; 4]).expect("settle");
+    }
+    sim
+}
+
+#[test]
+fn a_plan_is_carried_out_through_the_simulation() {
+    use cricket_env::locomotion::planner::execute::SearchClimber;
+    let g = gait();
+    let mut sim = flat_sim(&g);
+    let x0 = sim.state().body_pos[0];
+    // Every contact past 0.3 m ahead of the rear tracks' tips (0.47 m behind the body).
+    let mut c = SearchClimber::new(&mut sim, g, 0.0, x0 - 0.47 + 0.3).expect("climber");
+    c.climb().expect("climbed");
+    assert!(c.at_goal());
+    assert!(c.stats.plans >= 1 && c.stats.motions >= 1, "{:?}", c.stats);
+    assert!(c.stats.predicted_j > 0.0);
+    let steps = c.runner().trace.as_ref().map_or(0, |t| t.len());
+    let min_margin = c.runner().min_margin_m;
+    assert_eq!(c.runner().body_contact_steps, 0);
+    drop(c);
+    assert!(steps > 10);
+    assert!(min_margin > 0.05, "{min_margin}");
+    assert!(
+        sim.state().body_pos[0] > x0 + 0.25,
+        "{:?}",
+        sim.state().body_pos
+    );
+}
+
+#[test]
+fn a_climb_without_a_plan_ends_with_its_reason() {
+    use cricket_env::locomotion::climb::{run_climb, stairs_climb_setup};
+    let stairs = StairsSpec {
+        rise_ht: 8.0,
+        ..StairsSpec::default()
+    };
+    let (mut sim, mut g) =
+        stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
+    g.planner.enabled = true;
+    g.planner.max_expansions = 10;
+    let rep = run_climb(&mut sim, &g, 20).expect("a report");
+    assert!(!rep.success);
+    let why = rep.failure.expect("a reason");
+    assert!(
+        why.contains("could not be left") && why.contains("failed on"),
+        "{why}"
+    );
+    assert_eq!(rep.plan.expect("plan stats").motions, 0);
 }

@@ -75,7 +75,14 @@ pub struct StairsSpec {
     /// Friction coefficient of the steps and the floor (≥ 0). Default 0.8
     /// (assumption: the paper is silent, see [`DEFAULT_FRICTION`]).
     pub friction: f64,
+    /// The same steps going down along +X: the robot starts on the top level (a platform
+    /// from x = −[`DESCENT_PLATFORM_M`] to `run_in_m`) and ends on the floor. Default false.
+    pub descending: bool,
 }
+
+/// How far behind x = 0 the top platform of a descending staircase reaches (m): room for
+/// the whole robot on it.
+pub const DESCENT_PLATFORM_M: f64 = 2.0;
 
 impl Default for StairsSpec {
     fn default() -> Self {
@@ -88,6 +95,7 @@ impl Default for StairsSpec {
             width_m: 2.0,
             landing_m: 1.5,
             friction: DEFAULT_FRICTION,
+            descending: false,
         }
     }
 }
@@ -405,6 +413,9 @@ impl Terrain {
     /// (see [`StairsSpec::validate`]).
     pub fn stairs(spec: &StairsSpec) -> Result<Terrain> {
         spec.validate()?;
+        if spec.descending {
+            return Ok(Terrain::descent(spec));
+        }
         let rise = spec.rise_m();
         let half_w = 0.5 * spec.width_m;
         let n = spec.n_steps;
@@ -436,6 +447,47 @@ impl Terrain {
             goal_x_m: spec.run_in_m + (n - 1) as f64 * spec.tread_m,
             top_z_m: n as f64 * rise,
         })
+    }
+
+    /// A descending staircase (`spec` validated, `descending` set): the top platform at
+    /// `n_steps · rise` from x = −[`DESCENT_PLATFORM_M`] to `run_in_m`, then steps down of
+    /// depth `tread_m`, box k (1-based, k < n) at height (n − k)·rise over
+    /// x ∈ [run_in + (k−1)·tread, run_in + k·tread), then the floor. `goal_x_m` is the
+    /// last edge (run_in + (n−1)·tread): the robot has descended when all four tracks rest
+    /// on the floor beyond it. `top_z_m`, the level the climb ends on, is 0.
+    fn descent(spec: &StairsSpec) -> Terrain {
+        let rise = spec.rise_m();
+        let half_w = 0.5 * spec.width_m;
+        let n = spec.n_steps;
+        let mut boxes = Vec::with_capacity(n);
+        let mut obstacles = Vec::with_capacity(n);
+        for k in 0..n {
+            let x0 = if k == 0 {
+                -DESCENT_PLATFORM_M
+            } else {
+                spec.run_in_m + (k - 1) as f64 * spec.tread_m
+            };
+            let x1 = spec.run_in_m + k as f64 * spec.tread_m;
+            let top = (n - k) as f64 * rise;
+            boxes.push(TerrainBox {
+                min: [x0, -half_w, 0.0],
+                max: [x1, half_w, top],
+                friction: spec.friction,
+            });
+            obstacles.push(Obstacle {
+                x_start_m: x0,
+                x_end_m: x1,
+                height_m: top,
+            });
+        }
+        Terrain {
+            boxes,
+            floor_friction: spec.friction,
+            obstacles,
+            kind_name: "stairs",
+            goal_x_m: spec.run_in_m + (n - 1) as f64 * spec.tread_m,
+            top_z_m: 0.0,
+        }
     }
 
     /// A random obstacle course from x = `run_in_m` to `length_m`, deterministic from
@@ -874,6 +926,35 @@ mod tests {
             0,
         ));
         assert_eq!(n, "min_height_ht");
+    }
+
+    #[test]
+    fn a_descending_staircase_starts_on_its_top_and_ends_on_the_floor() {
+        let spec = StairsSpec {
+            n_steps: 3,
+            rise_ht: 1.5,
+            tread_m: 0.3,
+            descending: true,
+            ..StairsSpec::default()
+        };
+        let t = Terrain::stairs(&spec).unwrap();
+        let rise = spec.rise_m();
+        // The platform, then two lower treads of 0.3 m, then the floor.
+        assert!((t.height_at(-1.5, 0.0) - 3.0 * rise).abs() < EPS);
+        assert!((t.height_at(0.99, 0.0) - 3.0 * rise).abs() < EPS);
+        assert!((t.height_at(1.1, 0.0) - 2.0 * rise).abs() < EPS);
+        assert!((t.height_at(1.4, 0.0) - rise).abs() < EPS);
+        assert!(t.height_at(1.61, 0.0).abs() < EPS);
+        assert!((t.goal_x_m - 1.6).abs() < EPS);
+        assert_eq!(t.top_z_m, 0.0);
+        assert_eq!(t.boxes.len(), 3);
+        // Not descending: the same spec climbs.
+        let up = Terrain::stairs(&StairsSpec {
+            descending: false,
+            ..spec
+        })
+        .unwrap();
+        assert!((up.top_z_m - 3.0 * rise).abs() < EPS);
     }
 
     #[test]

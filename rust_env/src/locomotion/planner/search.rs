@@ -41,14 +41,14 @@ const LIFT_POSES: usize = 12;
 /// Most body poses tried for them.
 const MAX_LIFT_CHECKS: usize = 500;
 
-/// A body pose from which a leg can lift: the joint targets there, and the heat rates of
-/// holding it on four tracks and on the three that stay down (W).
+/// A body pose from which a leg can lift: the joint targets there, and (solved when a step
+/// first uses it) the heat rates of holding it on four tracks and on the three that stay down
+/// (W), or `None` when no contact forces within the torque limits hold it.
 #[derive(Clone, Debug)]
 struct LiftPose {
     body: BodyPose,
     q_shift: [f64; N_JOINTS],
-    h4: f64,
-    h3: f64,
+    heat: std::cell::OnceCell<Option<(f64, f64)>>,
 }
 
 /// A stance of the plan: the four placements, the body pose, the joint angles and the heat
@@ -593,26 +593,10 @@ impl<'t> Planner<'t> {
                         first_fail = "clearance";
                         continue;
                     }
-                    let four = before.map(Some);
-                    let Some((h4, _)) =
-                        self.model
-                            .holding(&body, &q_shift, &four, self.friction, p.min_normal_n)
-                    else {
-                        first_fail = "equilibrium";
-                        continue;
-                    };
-                    let Some((h3, _)) =
-                        self.model
-                            .holding(&body, &q_shift, &three, self.friction, p.min_normal_n)
-                    else {
-                        first_fail = "equilibrium";
-                        continue;
-                    };
                     out.push(LiftPose {
                         body,
                         q_shift,
-                        h4,
-                        h3,
+                        heat: std::cell::OnceCell::new(),
                     });
                     continue 'shift;
                 }
@@ -671,6 +655,25 @@ impl<'t> Planner<'t> {
                 first_fail = "margin";
                 continue;
             }
+            // The holding forces of the lift pose (solved once, when a step first uses it).
+            let heat = lp.heat.get_or_init(|| {
+                let four = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
+                let h4 =
+                    self.model
+                        .holding(&body, &lp.q_shift, &four, self.friction, p.min_normal_n)?;
+                let h3 = self.model.holding(
+                    &body,
+                    &lp.q_shift,
+                    &three,
+                    self.friction,
+                    p.min_normal_n,
+                )?;
+                Some((h4.0, h3.0))
+            });
+            let Some((h4, h3)) = *heat else {
+                first_fail = "equilibrium";
+                continue;
+            };
             let four_b = after.map(Some);
             let Some((h4b, _)) =
                 self.model
@@ -693,7 +696,7 @@ impl<'t> Planner<'t> {
             let weight = self.model.mass * self.model.g;
             let leg_share = self.model.leg_mass(leg) / self.model.mass;
             let lift_work = (com_b.z - com0.z).max(0.0) * weight + leg_share * weight * lift * 0.6;
-            let energy = 0.5 * (n.heat_w + lp.h4) * t_shift + lp.h3 * t_swing + lift_work;
+            let energy = 0.5 * (n.heat_w + h4) * t_shift + h3 * t_swing + lift_work;
             let to_node = StanceNode {
                 place: std::array::from_fn(|l| after[l].clone()),
                 body,
