@@ -30,6 +30,8 @@ type Nearest = (f64, Key, BTreeMap<&'static str, usize>);
 
 /// Most steps kept per leg and stance (see [`Planner::successors`]).
 const STEPS_PER_LEG: usize = 3;
+/// Most back steps kept per leg and stance.
+const BACK_STEPS_PER_LEG: usize = 2;
 /// Least spacing of the steps kept (m).
 const STEP_SPREAD_M: f64 = 0.1;
 
@@ -191,7 +193,7 @@ pub struct Goal {
 /// The heuristic's energy of one swing (J; a measured step costs 15-40 J).
 const HEURISTIC_STEP_J: f64 = 10.0;
 /// The heuristic's energy per metre a track's contacts still travel (J/m).
-const HEURISTIC_J_PER_M: f64 = 40.0;
+const HEURISTIC_J_PER_M: f64 = 25.0;
 
 /// The planner over one terrain.
 pub struct Planner<'t> {
@@ -845,40 +847,48 @@ impl<'t> Planner<'t> {
             let x0 = n.place[leg].tip.x;
             let k_lo = -((p.max_back_step_m / p.lattice_m).floor() as i32);
             let k_hi = (p.max_step_m / p.lattice_m).floor() as i32;
-            // Farthest first; kept: the farthest feasible step and the next ones at least
-            // `STEP_SPREAD_M` nearer, at most `STEPS_PER_LEG` (a lattice step of a few cm
-            // makes many near-equal edges).
-            let mut kept: Vec<f64> = Vec::new();
-            for k in (k_lo..=k_hi).rev() {
-                if k == 0 || kept.len() >= STEPS_PER_LEG {
-                    continue;
-                }
-                let x = x0 + k as f64 * p.lattice_m;
-                if kept.last().is_some_and(|&xk| xk - x < STEP_SPREAD_M) {
-                    continue;
-                }
-                // The first tilt (in the configured order) that rests there and steps; at
-                // most two tried.
-                let mut tried = 0;
-                for &tilt in &p.tilts_rad {
-                    let Some(to) = self.place(leg, x, tilt) else {
+            // Forward steps farthest first, back steps farthest back first; kept: the first
+            // feasible one and the next ones at least `STEP_SPREAD_M` nearer, at most
+            // `STEPS_PER_LEG` forward and `BACK_STEPS_PER_LEG` back (a lattice step of a few
+            // cm makes many near-equal edges).
+            let forward: Vec<i32> = (1..=k_hi).rev().collect();
+            let back: Vec<i32> = (k_lo..=-1).collect();
+            for (ks, most) in [(forward, STEPS_PER_LEG), (back, BACK_STEPS_PER_LEG)] {
+                let mut kept: Vec<f64> = Vec::new();
+                for k in ks {
+                    if kept.len() >= most {
+                        break;
+                    }
+                    let x = x0 + k as f64 * p.lattice_m;
+                    if kept
+                        .last()
+                        .is_some_and(|&xk| (xk - x).abs() < STEP_SPREAD_M)
+                    {
                         continue;
-                    };
-                    tried += 1;
-                    match self.step(n, leg, &to, &poses) {
-                        Ok(e) => {
-                            out.push(e);
-                            kept.push(x);
+                    }
+                    // The first tilt (in the configured order) that rests there and steps;
+                    // at most two tried.
+                    let mut tried = 0;
+                    for &tilt in &p.tilts_rad {
+                        let Some(to) = self.place(leg, x, tilt) else {
+                            continue;
+                        };
+                        tried += 1;
+                        match self.step(n, leg, &to, &poses) {
+                            Ok(e) => {
+                                out.push(e);
+                                kept.push(x);
+                                break;
+                            }
+                            Err(why) if self.debug => eprintln!(
+                                "    {} to x {:.2} tilt {tilt:.1} (level {:.2}): {why}",
+                                LEG_NAMES[leg], x, to.level
+                            ),
+                            Err(_) => {}
+                        }
+                        if tried >= 2 {
                             break;
                         }
-                        Err(why) if self.debug => eprintln!(
-                            "    {} to x {:.2} tilt {tilt:.1} (level {:.2}): {why}",
-                            LEG_NAMES[leg], x, to.level
-                        ),
-                        Err(_) => {}
-                    }
-                    if tried >= 2 {
-                        break;
                     }
                 }
             }
