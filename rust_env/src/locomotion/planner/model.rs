@@ -247,37 +247,41 @@ impl PlanModel {
         let r = self.track_r;
         let len = self.track_len;
         if tilt.abs() < 1e-9 {
-            // Level: rests on the level under its tip, on the stretch of that level under it.
-            let level = terrain.height_at(x, y);
-            let z = level + r - press;
-            let tip = Vector3::new(x, y, z);
-            let wrist = tip - dir * len;
-            let (lo, hi) = if out > 0.0 {
-                (wrist.x, x)
-            } else {
-                (x, wrist.x)
-            };
-            // The supported stretch, sampled each centimetre from the tip back.
+            // Level: rests on the highest level under it, on a stretch of that level that
+            // reaches one of its ends; the rest overhangs lower ground (a front track's wrist
+            // or a rear track's tip past the edge it stepped over).
             let n = (len / 0.01).ceil() as usize;
-            let mut supported = 0.0f64;
-            let mut end = x;
-            for i in 0..=n {
-                let xi = x - out * len * (i as f64 / n as f64);
-                if (terrain.height_at(xi, y) - level).abs() < LEVEL_TOL_M {
-                    supported = len * (i as f64 / n as f64);
-                    end = xi;
-                } else {
-                    break;
-                }
+            let xs: Vec<f64> = (0..=n)
+                .map(|i| x - out * len * (i as f64 / n as f64))
+                .collect();
+            let heights: Vec<f64> = xs.iter().map(|&xi| terrain.height_at(xi, y)).collect();
+            let level = heights.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let on: Vec<bool> = heights
+                .iter()
+                .map(|h| (h - level).abs() < LEVEL_TOL_M)
+                .collect();
+            // The supported run from the tip end, or else from the wrist end.
+            let from_tip = on.iter().take_while(|&&b| b).count();
+            let from_wrist = on.iter().rev().take_while(|&&b| b).count();
+            let (first, last) = if from_tip > 0 {
+                (0, from_tip - 1)
+            } else if from_wrist > 0 {
+                (n + 1 - from_wrist, n)
+            } else {
+                return None;
+            };
+            // The run must be all the track's support (no second patch of the level).
+            if on.iter().filter(|&&b| b).count() != last + 1 - first {
+                return None;
             }
+            let supported = len * (last - first) as f64 / n as f64;
             if supported + 1e-9 < min_support.min(len) {
                 return None;
             }
-            // No terrain above the level under the rest of the track (it overhangs a drop,
-            // never a riser).
-            if terrain.max_height_between(lo, hi, y) > level + LEVEL_TOL_M {
-                return None;
-            }
+            let z = level + r - press;
+            let tip = Vector3::new(x, y, z);
+            let wrist = tip - dir * len;
+            let (x, end) = (xs[first], xs[last]);
             let contacts = vec![Vector3::new(x, y, level), Vector3::new(end, y, level)];
             Some(Placement {
                 tip,
