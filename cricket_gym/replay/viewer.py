@@ -494,6 +494,9 @@ class ReplayServer:
             step=max(step, 1e-3),
             initial_value=0.0,
         )
+        # The last value the loop wrote into the slider: its own update comes back through
+        # on_update, possibly after a later seek, and must not move the time back.
+        self._slider_set: float | None = None
         self._slider.on_update(lambda _: self._scrub(float(self._slider.value)))
         self._buttons = gui.add_button_group("playback", ("play", "pause", "start", "end"))
         self._buttons.on_click(lambda ev: self._button(str(ev.target.value)))
@@ -567,8 +570,11 @@ class ReplayServer:
             self._speed = speed
 
     def _scrub(self, offset_s: float) -> None:
+        half = 0.5 * self._slider.step
         with self._lock:
-            if abs(offset_s - (self._time - self.t0)) > 0.5 * self._slider.step:
+            if self._slider_set is not None and abs(offset_s - self._slider_set) <= half:
+                return  # the echo of the loop's own update, not a user's scrub
+            if abs(offset_s - (self._time - self.t0)) > half:
                 self._time = self.t0 + offset_s
                 self._playing = False
 
@@ -621,7 +627,10 @@ class ReplayServer:
         offset = t - self.t0
         self._charts.mark(offset)
         if abs(float(self._slider.value) - offset) > 0.5 * self._slider.step:
-            self._slider.value = round(offset, 3)
+            value = round(offset, 3)
+            with self._lock:
+                self._slider_set = value
+            self._slider.value = value
         lines = [
             f"t = {r.time_s[i] - self.t0:.2f} s · frame {i + 1}/{r.n_frames}",
             (

@@ -265,3 +265,38 @@ fn a_climb_without_a_plan_ends_with_its_reason() {
     );
     assert_eq!(rep.plan.expect("plan stats").motions, 0);
 }
+
+#[test]
+fn a_half_track_height_step_up_has_a_plan_that_steps_every_leg_onto_it() {
+    use cricket_env::locomotion::climb::stairs_climb_setup;
+    use cricket_env::locomotion::planner::execute::SearchClimber;
+    let stairs = StairsSpec {
+        rise_ht: 0.5,
+        ..StairsSpec::default()
+    };
+    let (mut sim, mut g) =
+        stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
+    g.planner.max_expansions = 1500;
+    let q0 = sim.state().q_target;
+    for _ in 0..25 {
+        sim.step(&q0, &[0.0; 4]).expect("settle");
+    }
+    let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
+    let c = SearchClimber::new(&mut sim, g, top, edge).expect("climber");
+    let plan = c.plan().expect("a plan");
+    let end = &plan.edges.last().expect("motions").to;
+    assert!(end.place.iter().all(|p| (p.level - top).abs() < 0.01));
+    assert!(end
+        .place
+        .iter()
+        .all(|p| p.contacts.iter().all(|c| c.x >= edge)));
+    for leg in 0..4 {
+        assert!(
+            plan.edges
+                .iter()
+                .any(|e| matches!(e.motion, Motion::Step { leg: l, .. } if l == leg)),
+            "leg {leg} never steps"
+        );
+    }
+    assert!(plan.predicted_j > 0.0 && plan.duration_s > 0.0);
+}
