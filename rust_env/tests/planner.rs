@@ -85,8 +85,14 @@ fn a_level_track_needs_its_support_and_no_riser_under_it() {
     let p = place(2, 0.945, 0.0).expect("on the tread, tip overhanging");
     assert!((p.level - 0.1).abs() < 1e-9);
     let xs: Vec<f64> = p.contacts.iter().map(|c| c.x).collect();
-    assert!((xs[0] - 1.0).abs() < 0.011 && (xs[1] - 1.165).abs() < 0.011, "{xs:?}");
-    assert!(place(2, 0.9, 0.0).is_none(), "11 cm on the tread is less than 12");
+    assert!(
+        (xs[0] - 1.0).abs() < 0.011 && (xs[1] - 1.165).abs() < 0.011,
+        "{xs:?}"
+    );
+    assert!(
+        place(2, 0.9, 0.0).is_none(),
+        "11 cm on the tread is less than 12"
+    );
     // Tilted tip down, a track rests on its tip's rounded end alone.
     let p = place(2, 0.7, 0.6).expect("tilted");
     assert_eq!(p.contacts.len(), 1);
