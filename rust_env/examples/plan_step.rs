@@ -1,6 +1,6 @@
 //! Plan (without carrying it out) a climb of one step: `cargo run --release --example plan_step -- 2`
 //! (rises in h_t; `PLAN_DOWN=1` descends them, `PLAN_EXP` sets the search's expansions, 200).
-use cricket_env::locomotion::climb::stairs_climb_setup;
+use cricket_env::locomotion::climb::{stairs_climb_setup, SETTLE_STEPS};
 use cricket_env::locomotion::planner::execute::SearchClimber;
 use cricket_env::physics::terrain::StairsSpec;
 fn main() {
@@ -19,7 +19,7 @@ fn main() {
         let (mut sim, mut g) = stairs_climb_setup(std::path::Path::new(dir), stairs).unwrap();
         g.planner.max_expansions = exp;
         let q0 = sim.state().q_target;
-        for _ in 0..25 {
+        for _ in 0..SETTLE_STEPS {
             sim.step(&q0, &[0.0; 4]).unwrap();
         }
         let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);

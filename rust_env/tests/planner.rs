@@ -4,6 +4,7 @@
 mod common;
 
 use common::{robot_config, sim_config, CONFIG_DIR};
+use cricket_env::locomotion::climb::SETTLE_STEPS;
 use cricket_env::locomotion::params::GaitParams;
 use cricket_env::locomotion::planner::model::{BodyPose, PlanModel};
 use cricket_env::locomotion::planner::search::{Goal, Motion, Planner, StanceNode};
@@ -220,9 +221,7 @@ fn flat_sim(g: &GaitParams) -> cricket_env::Simulation {
     cfg.terrain = cricket_env::TerrainKind::Flat;
     let mut sim = cricket_env::Simulation::new(robot, cfg).expect("simulation");
     let q0 = sim.state().q_target;
-    for _ in 0..25 {
-        sim.step(&q0, &[0.0; 4]).expect("settle");
-    }
+    common::run(&mut sim, &q0, [0.0; 4], SETTLE_STEPS);
     sim
 }
 
@@ -284,9 +283,7 @@ fn a_half_track_height_step_up_has_a_plan_that_steps_every_leg_onto_it() {
         stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
     g.planner.max_expansions = 1500;
     let q0 = sim.state().q_target;
-    for _ in 0..25 {
-        sim.step(&q0, &[0.0; 4]).expect("settle");
-    }
+    common::run(&mut sim, &q0, [0.0; 4], SETTLE_STEPS);
     let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
     let c = SearchClimber::new(&mut sim, g, top, edge).expect("climber");
     let plan = c.plan().expect("a plan");

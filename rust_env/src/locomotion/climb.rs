@@ -98,6 +98,7 @@ use crate::error::{Error, Result};
 use crate::locomotion::params::GaitParams;
 use crate::locomotion::planner::execute::{PlanStats, SearchClimber};
 use crate::locomotion::stance::{MoveRunner, StepHook, TracePoint};
+use crate::locomotion::trajectory::{smoothstep, SMOOTHSTEP_PEAK};
 use crate::physics::config::SimConfig;
 use crate::physics::sim::{EnergyState, Simulation, UrdfModel, N_JOINTS};
 use crate::physics::terrain::{StairsSpec, TerrainKind};
@@ -1450,14 +1451,8 @@ impl<'a> Climber<'a> {
             Some(v) if roll => v,
             _ => self.p.slide_speed_m_s,
         };
-        let dur = 1.875 * dist / speed;
-        let progress = move |t: f64| {
-            let u = (t / dur).clamp(0.0, 1.0);
-            (
-                u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
-                30.0 * u * u * (1.0 - u) * (1.0 - u) / dur,
-            )
-        };
+        let dur = SMOOTHSTEP_PEAK * dist / speed;
+        let progress = move |t: f64| smoothstep(t, dur);
         let goal = qs[n];
         let targets_at = |t: f64, out: &mut [f64]| {
             let x = progress(t).0 * n as f64;

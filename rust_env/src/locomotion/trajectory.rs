@@ -15,6 +15,21 @@
 
 use crate::error::{Error, Result};
 
+/// Peak rate of [`smoothstep`] over its mean rate: a rest-to-rest move of `d` at a peak
+/// speed `v` takes `SMOOTHSTEP_PEAK * d / v`.
+pub const SMOOTHSTEP_PEAK: f64 = 1.875;
+
+/// The quintic rest-to-rest profile over `duration_s` at time `t_s`: the fraction done,
+/// `10u³ − 15u⁴ + 6u⁵` with `u = t / duration` clamped to [0, 1], and its rate (1/s).
+/// Belts and joints that follow it start and stop together.
+pub fn smoothstep(t_s: f64, duration_s: f64) -> (f64, f64) {
+    let u = (t_s / duration_s).clamp(0.0, 1.0);
+    (
+        u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
+        30.0 * u * u * (1.0 - u) * (1.0 - u) / duration_s,
+    )
+}
+
 /// Position, velocity and acceleration of one joint at one instant (rad, rad/s, rad/s²).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JointPoint {

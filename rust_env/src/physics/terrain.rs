@@ -417,36 +417,16 @@ impl Terrain {
             return Ok(Terrain::descent(spec));
         }
         let rise = spec.rise_m();
-        let half_w = 0.5 * spec.width_m;
         let n = spec.n_steps;
-        let mut boxes = Vec::with_capacity(n);
-        let mut obstacles = Vec::with_capacity(n);
-        for k in 1..=n {
+        let steps = (1..=n).map(|k| {
             let x0 = spec.run_in_m + (k - 1) as f64 * spec.tread_m;
             let mut x1 = spec.run_in_m + k as f64 * spec.tread_m;
             if k == n {
                 x1 += spec.landing_m;
             }
-            let top = k as f64 * rise;
-            boxes.push(TerrainBox {
-                min: [x0, -half_w, 0.0],
-                max: [x1, half_w, top],
-                friction: spec.friction,
-            });
-            obstacles.push(Obstacle {
-                x_start_m: x0,
-                x_end_m: x1,
-                height_m: top,
-            });
-        }
-        Ok(Terrain {
-            boxes,
-            floor_friction: spec.friction,
-            obstacles,
-            kind_name: "stairs",
-            goal_x_m: spec.run_in_m + (n - 1) as f64 * spec.tread_m,
-            top_z_m: n as f64 * rise,
-        })
+            (x0, x1, k as f64 * rise)
+        });
+        Ok(Terrain::steps(spec, steps, n as f64 * rise))
     }
 
     /// A descending staircase (`spec` validated, `descending` set): the top platform at
@@ -457,36 +437,51 @@ impl Terrain {
     /// on the floor beyond it. `top_z_m`, the level the climb ends on, is 0.
     fn descent(spec: &StairsSpec) -> Terrain {
         let rise = spec.rise_m();
-        let half_w = 0.5 * spec.width_m;
         let n = spec.n_steps;
-        let mut boxes = Vec::with_capacity(n);
-        let mut obstacles = Vec::with_capacity(n);
-        for k in 0..n {
+        let steps = (0..n).map(|k| {
             let x0 = if k == 0 {
                 -DESCENT_PLATFORM_M
             } else {
                 spec.run_in_m + (k - 1) as f64 * spec.tread_m
             };
             let x1 = spec.run_in_m + k as f64 * spec.tread_m;
-            let top = (n - k) as f64 * rise;
-            boxes.push(TerrainBox {
-                min: [x0, -half_w, 0.0],
-                max: [x1, half_w, top],
-                friction: spec.friction,
-            });
-            obstacles.push(Obstacle {
-                x_start_m: x0,
-                x_end_m: x1,
-                height_m: top,
-            });
-        }
+            (x0, x1, (n - k) as f64 * rise)
+        });
+        Terrain::steps(spec, steps, 0.0)
+    }
+
+    /// A staircase of `spec`'s width and friction from its steps `(x0, x1, top)` (each one
+    /// box from the floor and one [`Obstacle`]), its goal the last edge
+    /// (run_in + (n−1)·tread), ending on level `top_z_m`.
+    fn steps(
+        spec: &StairsSpec,
+        steps: impl Iterator<Item = (f64, f64, f64)>,
+        top_z_m: f64,
+    ) -> Terrain {
+        let half_w = 0.5 * spec.width_m;
+        let (boxes, obstacles) = steps
+            .map(|(x0, x1, top)| {
+                (
+                    TerrainBox {
+                        min: [x0, -half_w, 0.0],
+                        max: [x1, half_w, top],
+                        friction: spec.friction,
+                    },
+                    Obstacle {
+                        x_start_m: x0,
+                        x_end_m: x1,
+                        height_m: top,
+                    },
+                )
+            })
+            .unzip();
         Terrain {
             boxes,
             floor_friction: spec.friction,
             obstacles,
             kind_name: "stairs",
-            goal_x_m: spec.run_in_m + (n - 1) as f64 * spec.tread_m,
-            top_z_m: 0.0,
+            goal_x_m: spec.run_in_m + (spec.n_steps - 1) as f64 * spec.tread_m,
+            top_z_m,
         }
     }
 

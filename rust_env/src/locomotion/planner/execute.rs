@@ -3,14 +3,16 @@
 //! compared with the plan, and beyond `replan_track_m` the planner plans again from the
 //! measured stance.
 
-use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
 use crate::locomotion::params::GaitParams;
-use crate::locomotion::planner::model::{leg_of, BodyPose, PlanModel};
+use crate::locomotion::planner::model::{BodyPose, PlanModel};
 use crate::locomotion::planner::search::{Goal, Motion, Plan, Planner, StanceNode};
+use crate::locomotion::posture::{body_iso, leg_q};
 use crate::locomotion::stance::{MoveRunner, StepHook, TracePoint};
-use crate::physics::sim::{Simulation, N_JOINTS};
+use crate::locomotion::trajectory::{smoothstep, SMOOTHSTEP_PEAK};
+use crate::physics::sim::{Simulation, State, N_JOINTS};
 use crate::physics::terrain::Terrain;
 use crate::robot::kinematics::LEG_NAMES;
 
@@ -43,18 +45,16 @@ pub struct SearchClimber<'a> {
     pub stats: PlanStats,
 }
 
-fn body_pose_of(pos: &[f64; 3], quat: &[f64; 4]) -> (BodyPose, UnitQuaternion<f64>) {
-    let rot = UnitQuaternion::from_quaternion(Quaternion::new(quat[0], quat[1], quat[2], quat[3]));
-    let (_, pitch, _) = rot.euler_angles();
-    (
-        BodyPose {
-            x: pos[0],
-            y: pos[1],
-            z: pos[2],
-            pitch: -pitch,
-        },
-        rot,
-    )
+/// The measured body pose (its roll and yaw dropped: the planner keeps the body level
+/// sideways and square to the climb).
+fn body_pose_of(state: &State) -> BodyPose {
+    let (_, pitch, _) = body_iso(state).rotation.euler_angles();
+    BodyPose {
+        x: state.body_pos[0],
+        y: state.body_pos[1],
+        z: state.body_pos[2],
+        pitch: -pitch,
+    }
 }
 
 impl<'a> SearchClimber<'a> {
@@ -112,24 +112,20 @@ impl<'a> SearchClimber<'a> {
     /// Each track's measured tip and wrist (world), from the measured joint angles and body.
     fn measured_tracks(&self) -> ([Vector3<f64>; 4], [Vector3<f64>; 4]) {
         let s = self.r.sim.state();
-        let (_, rot) = body_pose_of(&s.body_pos, &s.body_quat);
-        let pos = Vector3::from(s.body_pos);
+        let iso = body_iso(s);
         let mut tips = [Vector3::zeros(); 4];
         let mut wrists = [Vector3::zeros(); 4];
         for leg in 0..4 {
-            let k = &self.model.legs[leg];
-            let ql = leg_of(&s.q, leg);
-            let lf = k.link_frames(&ql);
-            tips[leg] = pos + rot * k.tip_body(&ql);
-            wrists[leg] = pos + rot * (lf[3] * Point3::new(0.0, 0.0, k.dh[3].b)).coords;
+            let (wrist, tip, _) = self.model.leg_segments(leg, &iso, &leg_q(&s.q, leg))[2];
+            tips[leg] = tip;
+            wrists[leg] = wrist;
         }
         (tips, wrists)
     }
 
     /// The measured stance, snapped to the planner's placements.
     fn measured_stance(&self, planner: &Planner) -> Result<StanceNode> {
-        let s = self.r.sim.state();
-        let (body, _) = body_pose_of(&s.body_pos, &s.body_quat);
+        let body = body_pose_of(self.r.sim.state());
         let (tips, wrists) = self.measured_tracks();
         let tilts = std::array::from_fn(|l| {
             let d = tips[l] - wrists[l];
@@ -189,15 +185,9 @@ impl<'a> SearchClimber<'a> {
         if dist < 1e-4 {
             return Ok(());
         }
-        let dur = 1.875 * dist / speed;
+        let dur = SMOOTHSTEP_PEAK * dist / speed;
         let start = self.r.targets;
-        let s = move |t: f64| {
-            let u = (t / dur).clamp(0.0, 1.0);
-            (
-                u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
-                30.0 * u * u * (1.0 - u) * (1.0 - u) / dur,
-            )
-        };
+        let s = move |t: f64| smoothstep(t, dur);
         let targets_at = |t: f64, out: &mut [f64]| {
             let w = s(t).0;
             for (j, o) in out.iter_mut().enumerate() {
@@ -272,9 +262,7 @@ impl<'a> SearchClimber<'a> {
 
     /// Whether every track rests on the goal level now (measured).
     pub fn at_goal(&self) -> bool {
-        let s = self.r.sim.state();
         let (tips, wrists) = self.measured_tracks();
-        let _ = s;
         (0..4).all(|l| {
             let lo = if tips[l].z < wrists[l].z {
                 tips[l]

@@ -6,6 +6,7 @@
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3, Vector4};
 
 use crate::error::{Error, Result};
+use crate::locomotion::posture::leg_q;
 use crate::physics::config::SimConfig;
 use crate::physics::sim::{UrdfModel, N_JOINTS};
 use crate::physics::terrain::{Terrain, TerrainBox};
@@ -74,6 +75,49 @@ pub struct Placement {
     pub tilt: f64,
 }
 
+/// How far the parts of the robot keep from the terrain (m), for
+/// [`PlanModel::collision`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clearances {
+    /// How far a planted track is aimed into its surface.
+    pub press: f64,
+    /// The body's underside.
+    pub body: f64,
+    /// The upper links.
+    pub link: f64,
+    /// A track in the air.
+    pub air: f64,
+}
+
+/// What collides ([`PlanModel::collision`]); its `Display` names the part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Collision {
+    /// The body with the terrain.
+    Body,
+    /// Link 2 or 3 of a leg with the terrain.
+    Link {
+        /// 2 or 3.
+        link: usize,
+        /// The leg.
+        leg: usize,
+    },
+    /// A leg's track with the terrain.
+    Track(usize),
+    /// A front and a rear track with each other.
+    Tracks(usize, usize),
+}
+
+impl std::fmt::Display for Collision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Collision::Body => write!(f, "body"),
+            Collision::Link { link, leg } => write!(f, "link {link} {}", LEG_NAMES[leg]),
+            Collision::Track(leg) => write!(f, "track {}", LEG_NAMES[leg]),
+            Collision::Tracks(a, b) => write!(f, "tracks {}-{}", LEG_NAMES[a], LEG_NAMES[b]),
+        }
+    }
+}
+
 /// The robot as the planner sees it.
 #[derive(Clone, Debug)]
 pub struct PlanModel {
@@ -101,11 +145,6 @@ pub struct PlanModel {
     pub g: f64,
     /// IK seeds: the climbing posture mirrored onto each leg.
     pub seeds: [[f64; 4]; 4],
-}
-
-/// `leg`'s four joint angles out of sixteen.
-pub fn leg_of(q: &[f64; N_JOINTS], leg: usize) -> [f64; 4] {
-    std::array::from_fn(|j| q[leg * 4 + j])
 }
 
 /// Distance from `p` to an axis-aligned box (0 inside).
@@ -385,7 +424,7 @@ impl PlanModel {
         let iso = pose.iso();
         let mut m = self.body_mass * (iso * Point3::from(self.body_com)).coords;
         for leg in 0..4 {
-            let lf = self.legs[leg].link_frames(&leg_of(q, leg));
+            let lf = self.legs[leg].link_frames(&leg_q(q, leg));
             for (j, frame) in lf.iter().enumerate() {
                 let c = iso * (frame * Point3::from(self.link_com[leg][j]));
                 m += self.link_mass[leg][j] * c.coords;
@@ -438,7 +477,7 @@ impl PlanModel {
         let mut air_heat = 0.0;
         let mut air_tau = [0.0; N_JOINTS];
         for leg in 0..4 {
-            let ql = leg_of(q, leg);
+            let ql = leg_q(q, leg);
             let grav = self.leg_gravity_torque(&iso, leg, &ql);
             match placed[leg] {
                 Some(p) => {
@@ -504,50 +543,19 @@ impl PlanModel {
         SupportPolygon::from_contacts(&pts).margin([com.x, com.y])
     }
 
-    /// Whether the robot at `pose` with joint angles `q` clears the terrain and itself:
-    /// the body's underside by `body_clearance`, the upper links by `link_clearance`, the
-    /// tracks of `planted` legs by their radius less the press (they rest on it), the others
-    /// by `air_clearance` over their radius; and the front and rear track on each side
-    /// keep a centimetre apart.
-    #[allow(clippy::too_many_arguments)]
-    pub fn clear(
-        &self,
-        terrain: &Terrain,
-        pose: &BodyPose,
-        q: &[f64; N_JOINTS],
-        planted: [bool; 4],
-        press: f64,
-        body_clearance: f64,
-        link_clearance: f64,
-        air_clearance: f64,
-    ) -> bool {
-        self.collision(
-            terrain,
-            pose,
-            q,
-            planted,
-            press,
-            body_clearance,
-            link_clearance,
-            air_clearance,
-        )
-        .is_none()
-    }
-
-    /// [`PlanModel::clear`]'s answer as what collides, if anything: "body", "link 2 fl",
-    /// "track rr", "tracks fl-rl".
-    #[allow(clippy::too_many_arguments)]
+    /// What of the robot at `pose` with joint angles `q` collides with the terrain or
+    /// itself, if anything: the body's underside within `c.body` of the terrain, an upper
+    /// link within `c.link`, a track of a `planted` leg deeper than its press (it rests on
+    /// the terrain), another track within `c.air` of it, or the front and rear track on one
+    /// side within a centimetre of each other.
     pub fn collision(
         &self,
         terrain: &Terrain,
         pose: &BodyPose,
         q: &[f64; N_JOINTS],
         planted: [bool; 4],
-        press: f64,
-        body_clearance: f64,
-        link_clearance: f64,
-        air_clearance: f64,
-    ) -> Option<String> {
+        c: &Clearances,
+    ) -> Option<Collision> {
         let iso = pose.iso();
         // The body box: its underside and its front and rear faces, on a grid.
         for ix in 0..=6 {
@@ -558,26 +566,29 @@ impl PlanModel {
                         continue;
                     }
                     let pb = Point3::new(fx * BODY_HALF[0], fy * BODY_HALF[1], fz * BODY_HALF[2]);
-                    if terrain_distance(terrain, &(iso * pb).coords) < body_clearance {
-                        return Some("body".into());
+                    if terrain_distance(terrain, &(iso * pb).coords) < c.body {
+                        return Some(Collision::Body);
                     }
                 }
             }
         }
         let mut tracks = [(Vector3::zeros(), Vector3::zeros()); 4];
         for leg in 0..4 {
-            let segs = self.leg_segments(leg, &iso, &leg_of(q, leg));
+            let segs = self.leg_segments(leg, &iso, &leg_q(q, leg));
             for (i, (a, b, r)) in segs.iter().enumerate() {
                 let need = if i < 2 {
-                    r + link_clearance
+                    r + c.link
                 } else if planted[leg] {
-                    r - press - 0.003
+                    r - c.press - 0.003
                 } else {
-                    r + air_clearance
+                    r + c.air
                 };
                 if !segment_clear(terrain, a, b, need, 0.02) {
-                    let part = ["link 2", "link 3", "track"][i];
-                    return Some(format!("{part} {}", LEG_NAMES[leg]));
+                    return Some(if i < 2 {
+                        Collision::Link { link: i + 2, leg }
+                    } else {
+                        Collision::Track(leg)
+                    });
                 }
             }
             tracks[leg] = (segs[2].0, segs[2].1);
@@ -585,7 +596,7 @@ impl PlanModel {
         for (f, r) in [(0, 2), (1, 3)] {
             let gap = segment_gap(&tracks[f].0, &tracks[f].1, &tracks[r].0, &tracks[r].1);
             if gap < 2.0 * self.track_r + 0.01 {
-                return Some(format!("tracks {}-{}", LEG_NAMES[f], LEG_NAMES[r]));
+                return Some(Collision::Tracks(f, r));
             }
         }
         None

@@ -8,8 +8,12 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use pathfinding::directed::astar::astar;
 
-use crate::locomotion::planner::model::{leg_of, BodyPose, Placement, PlanModel, LEVEL_TOL_M};
+use crate::locomotion::planner::model::{
+    BodyPose, Clearances, Collision, Placement, PlanModel, LEVEL_TOL_M,
+};
 use crate::locomotion::planner::PlannerParams;
+use crate::locomotion::posture::leg_q;
+use crate::locomotion::trajectory::SMOOTHSTEP_PEAK;
 use crate::physics::sim::N_JOINTS;
 use crate::physics::terrain::Terrain;
 use crate::robot::kinematics::LEG_NAMES;
@@ -419,22 +423,26 @@ impl<'t> Planner<'t> {
     }
 
     fn clear(&self, body: &BodyPose, q: &[f64; N_JOINTS], planted: [bool; 4]) -> bool {
-        self.clear_by(body, q, planted, AIR_CLEARANCE_M)
+        self.collision(body, q, planted, AIR_CLEARANCE_M).is_none()
     }
 
-    /// [`Planner::clear`] with a track in the air clearing the terrain by `air` (m; negative:
-    /// touching it, as a track does when it leaves or reaches a surface).
-    fn clear_by(&self, body: &BodyPose, q: &[f64; N_JOINTS], planted: [bool; 4], air: f64) -> bool {
-        self.model.clear(
-            self.terrain,
-            body,
-            q,
-            planted,
-            self.press,
-            self.params.body_clearance_m,
-            self.params.link_clearance_m,
+    /// What collides ([`PlanModel::collision`]) with a track in the air clearing the terrain
+    /// by `air` (m; negative: touching it, as a track does when it leaves or reaches a
+    /// surface).
+    fn collision(
+        &self,
+        body: &BodyPose,
+        q: &[f64; N_JOINTS],
+        planted: [bool; 4],
+        air: f64,
+    ) -> Option<Collision> {
+        let c = Clearances {
+            press: self.press,
+            body: self.params.body_clearance_m,
+            link: self.params.link_clearance_m,
             air,
-        )
+        };
+        self.model.collision(self.terrain, body, q, planted, &c)
     }
 
     /// The swing of `leg` from `a` to `b` with the body at `body` and the other legs at `q`:
@@ -468,7 +476,7 @@ impl<'t> Planner<'t> {
             (b.tip, b.wrist),
         ];
         let mut out = Vec::with_capacity(ends.len());
-        let mut prev = leg_of(q, leg);
+        let mut prev = leg_q(q, leg);
         let mut planted = [true; 4];
         planted[leg] = false;
         for (i, (tip, wrist)) in ends.iter().enumerate() {
@@ -487,7 +495,7 @@ impl<'t> Planner<'t> {
                 } else {
                     AIR_CLEARANCE_M
                 };
-                if !self.clear_by(body, &full, planted, air) {
+                if self.collision(body, &full, planted, air).is_some() {
                     return Err("swing clearance");
                 }
                 // Half way in joint space from the previous waypoint.
@@ -497,7 +505,10 @@ impl<'t> Planner<'t> {
                 } else {
                     AIR_CLEARANCE_M
                 };
-                if !self.clear_by(body, &Self::with_leg(q, leg, &mid), planted, air) {
+                if self
+                    .collision(body, &Self::with_leg(q, leg, &mid), planted, air)
+                    .is_some()
+                {
                     return Err("swing clearance");
                 }
             }
@@ -564,21 +575,10 @@ impl<'t> Planner<'t> {
                         first_fail = "margin";
                         continue;
                     }
-                    if !self.clear(&body, &q_shift, [true; 4]) {
+                    if let Some(what) = self.collision(&body, &q_shift, [true; 4], AIR_CLEARANCE_M)
+                    {
                         if self.debug {
-                            eprintln!(
-                                "      lift pose {body:.2?}: {:?}",
-                                self.model.collision(
-                                    self.terrain,
-                                    &body,
-                                    &q_shift,
-                                    [true; 4],
-                                    self.press,
-                                    p.body_clearance_m,
-                                    p.link_clearance_m,
-                                    AIR_CLEARANCE_M
-                                )
-                            );
+                            eprintln!("      lift pose {body:.2?}: {what}");
                         }
                         first_fail = "clearance";
                         continue;
@@ -753,7 +753,7 @@ impl<'t> Planner<'t> {
             self.friction,
             self.params.min_normal_n,
         )?;
-        let t = 1.875 * dx.abs() / self.slide_speed + self.settle_s;
+        let t = SMOOTHSTEP_PEAK * dx.abs() / self.slide_speed + self.settle_s;
         let load = self.model.mass * self.model.g / 4.0;
         let energy = 0.5 * (n.heat_w + h) * t + self.params.rolling_resistance * load * dx.abs();
         Some(Edge {
@@ -803,7 +803,7 @@ impl<'t> Planner<'t> {
         let (h, _) =
             self.model
                 .holding(&body, &n.q, &four, self.friction, self.params.min_normal_n)?;
-        let t = 1.875 * dx.abs() / self.roll_speed + self.settle_s;
+        let t = SMOOTHSTEP_PEAK * dx.abs() / self.roll_speed + self.settle_s;
         let weight = self.model.mass * self.model.g;
         let energy = 0.5 * (n.heat_w + h) * t + self.params.rolling_resistance * weight * dx.abs();
         Some(Edge {
