@@ -73,5 +73,6 @@ planner:
   min_support_m: 0.12       # a level track rests on at least this much of its length
   body_height_m: 0.17       # body centre above the tracks' mean axis line (the climbing posture: 0.163)
   max_body_shift_m: 0.3
+  side_shifts_m: [0.0]      # sideways body shifts before a lift: none. Over planted tracks a sideways shift turns each leg's plane (joint 1) and the track in it, which then skids on its belt's length: measured (`CRICKET_CLIMB_PLANNER=search cargo run --release --example climb -- 0.5`), a 4 cm shift slid the tracks 4 cm instead of the body, and the climb failed on the drift; without shifts it climbs
   heuristic_weight: 5.0     # weighted A* (1 = A*)
   max_expansions: 3000

@@ -10,6 +10,7 @@ use cricket_env::locomotion::planner::model::{BodyPose, PlanModel};
 use cricket_env::locomotion::planner::search::{Goal, Motion, Planner, StanceNode};
 use cricket_env::physics::sim::UrdfModel;
 use cricket_env::physics::terrain::{StairsSpec, Terrain};
+use cricket_env::robot::kinematics::LEG_NAMES;
 
 fn gait() -> GaitParams {
     GaitParams::from_file(format!("{CONFIG_DIR}/gait/climb.yaml")).expect("gait")
@@ -272,34 +273,26 @@ fn a_climb_without_a_plan_ends_with_its_reason() {
 }
 
 #[test]
-fn a_half_track_height_step_up_has_a_plan_that_steps_every_leg_onto_it() {
-    use cricket_env::locomotion::climb::stairs_climb_setup;
-    use cricket_env::locomotion::planner::execute::SearchClimber;
+fn a_half_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
+    use cricket_env::locomotion::climb::{run_climb, stairs_climb_setup};
     let stairs = StairsSpec {
         rise_ht: 0.5,
         ..StairsSpec::default()
     };
     let (mut sim, mut g) =
         stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
-    g.planner.max_expansions = 1500;
-    let q0 = sim.state().q_target;
-    common::run(&mut sim, &q0, [0.0; 4], SETTLE_STEPS);
-    let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
-    let c = SearchClimber::new(&mut sim, g, top, edge).expect("climber");
-    let plan = c.plan().expect("a plan");
-    let end = &plan.edges.last().expect("motions").to;
-    assert!(end.place.iter().all(|p| (p.level - top).abs() < 0.01));
-    assert!(end
-        .place
-        .iter()
-        .all(|p| p.contacts.iter().all(|c| c.x >= edge)));
-    for leg in 0..4 {
-        assert!(
-            plan.edges
-                .iter()
-                .any(|e| matches!(e.motion, Motion::Step { leg: l, .. } if l == leg)),
-            "leg {leg} never steps"
-        );
+    g.planner.enabled = true;
+    let rep = run_climb(&mut sim, &g, 40).expect("a report");
+    assert!(rep.success, "{:?}", rep.failure);
+    assert_eq!(rep.body_contact_steps, 0);
+    let stats = rep.plan.expect("plan stats");
+    for leg in LEG_NAMES {
+        let step = format!("step {leg}");
+        assert!(stats.log.contains(&step), "{leg} never steps: {stats:?}");
     }
-    assert!(plan.predicted_j > 0.0 && plan.duration_s > 0.0);
+    assert!(stats.predicted_j > 0.0 && stats.planning_s > 0.0);
+    assert!(rep.energy.total_j > 0.0);
+    // Every track on the tread, past its edge.
+    let s = sim.state();
+    assert!(s.body_pos[0] > sim.terrain().goal_x_m, "{:?}", s.body_pos);
 }

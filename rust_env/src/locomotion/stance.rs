@@ -12,6 +12,7 @@ use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
 use crate::locomotion::params::GaitParams;
+use crate::locomotion::posture::leg_q;
 use crate::locomotion::trajectory::{JointLimits, JointPath, JointPoint, JointTrajectory};
 use crate::physics::sim::{Simulation, State, Termination, N_JOINTS, N_TRACKS};
 use crate::robot::kinematics::LegKinematics;
@@ -39,10 +40,6 @@ impl Default for Legs {
             legs: std::array::from_fn(LegKinematics::cricket),
         }
     }
-}
-
-fn leg_q(q: &[f64; N_JOINTS], leg: usize) -> [f64; 4] {
-    [q[leg * 4], q[leg * 4 + 1], q[leg * 4 + 2], q[leg * 4 + 3]]
 }
 
 impl Legs {

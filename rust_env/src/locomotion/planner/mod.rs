@@ -105,7 +105,7 @@ impl Default for PlannerParams {
             body_height_m: 0.17,
             body_dz_m: vec![0.0, 0.03, -0.03, 0.06, 0.09, -0.06, 0.12, 0.15],
             body_dpitch_rad: vec![0.0, 0.1, -0.1, 0.2, -0.2],
-            side_shifts_m: vec![0.0, 0.04, -0.04, 0.08, -0.08],
+            side_shifts_m: vec![0.0],
             max_body_shift_m: 0.3,
             body_step_m: 0.02,
             slides_m: vec![0.1, 0.2, -0.1],

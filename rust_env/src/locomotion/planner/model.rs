@@ -544,10 +544,8 @@ impl PlanModel {
     }
 
     /// What of the robot at `pose` with joint angles `q` collides with the terrain or
-    /// itself, if anything: the body's underside within `c.body` of the terrain, an upper
-    /// link within `c.link`, a track of a `planted` leg deeper than its press (it rests on
-    /// the terrain), another track within `c.air` of it, or the front and rear track on one
-    /// side within a centimetre of each other.
+    /// itself, if anything: the body's underside within `c.body` of the terrain, or any leg
+    /// as [`PlanModel::leg_collision`] says.
     pub fn collision(
         &self,
         terrain: &Terrain,
@@ -572,32 +570,48 @@ impl PlanModel {
                 }
             }
         }
-        let mut tracks = [(Vector3::zeros(), Vector3::zeros()); 4];
-        for leg in 0..4 {
-            let segs = self.leg_segments(leg, &iso, &leg_q(q, leg));
-            for (i, (a, b, r)) in segs.iter().enumerate() {
-                let need = if i < 2 {
-                    r + c.link
-                } else if planted[leg] {
-                    r - c.press - 0.003
+        (0..4).find_map(|leg| self.leg_collision(terrain, &iso, q, leg, planted[leg], c))
+    }
+
+    /// What of one leg collides, if anything: an upper link within `c.link` of the terrain,
+    /// its track deeper than its press when `planted` (it rests on the terrain) or within
+    /// `c.air` of the terrain when not, or its track within a centimetre of the track of the
+    /// leg on the same side (front against rear).
+    pub fn leg_collision(
+        &self,
+        terrain: &Terrain,
+        iso: &Isometry3<f64>,
+        q: &[f64; N_JOINTS],
+        leg: usize,
+        planted: bool,
+        c: &Clearances,
+    ) -> Option<Collision> {
+        let segs = self.leg_segments(leg, iso, &leg_q(q, leg));
+        for (i, (a, b, r)) in segs.iter().enumerate() {
+            let need = if i < 2 {
+                r + c.link
+            } else if planted {
+                r - c.press - 0.003
+            } else {
+                r + c.air
+            };
+            if !segment_clear(terrain, a, b, need, 0.02) {
+                return Some(if i < 2 {
+                    Collision::Link { link: i + 2, leg }
                 } else {
-                    r + c.air
-                };
-                if !segment_clear(terrain, a, b, need, 0.02) {
-                    return Some(if i < 2 {
-                        Collision::Link { link: i + 2, leg }
-                    } else {
-                        Collision::Track(leg)
-                    });
-                }
+                    Collision::Track(leg)
+                });
             }
-            tracks[leg] = (segs[2].0, segs[2].1);
         }
-        for (f, r) in [(0, 2), (1, 3)] {
-            let gap = segment_gap(&tracks[f].0, &tracks[f].1, &tracks[r].0, &tracks[r].1);
-            if gap < 2.0 * self.track_r + 0.01 {
-                return Some(Collision::Tracks(f, r));
-            }
+        let other = leg ^ 2;
+        let (oa, ob, _) = self.leg_segments(other, iso, &leg_q(q, other))[2];
+        if segment_gap(&segs[2].0, &segs[2].1, &oa, &ob) < 2.0 * self.track_r + 0.01 {
+            let (f, r) = if Self::is_front(leg) {
+                (leg, other)
+            } else {
+                (other, leg)
+            };
+            return Some(Collision::Tracks(f, r));
         }
         None
     }

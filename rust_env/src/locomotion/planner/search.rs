@@ -13,7 +13,7 @@ use crate::locomotion::planner::model::{
 };
 use crate::locomotion::planner::PlannerParams;
 use crate::locomotion::posture::leg_q;
-use crate::locomotion::trajectory::SMOOTHSTEP_PEAK;
+use crate::locomotion::trajectory::{JointPath, SMOOTHSTEP_PEAK};
 use crate::physics::sim::N_JOINTS;
 use crate::physics::terrain::Terrain;
 use crate::robot::kinematics::LEG_NAMES;
@@ -38,6 +38,9 @@ const STEPS_PER_LEG: usize = 3;
 const BACK_STEPS_PER_LEG: usize = 2;
 /// Least spacing of the steps kept (m).
 const STEP_SPREAD_M: f64 = 0.1;
+
+/// Spacing of a swing's waypoints along the track's path (m).
+const SWING_STEP_M: f64 = 0.04;
 
 /// How far a swinging track clears the terrain (m) over its path.
 const AIR_CLEARANCE_M: f64 = 0.005;
@@ -436,17 +439,26 @@ impl<'t> Planner<'t> {
         planted: [bool; 4],
         air: f64,
     ) -> Option<Collision> {
-        let c = Clearances {
+        self.model
+            .collision(self.terrain, body, q, planted, &self.clearances(air))
+    }
+
+    /// The clearances of the parameters, a track in the air clearing the terrain by `air`.
+    fn clearances(&self, air: f64) -> Clearances {
+        Clearances {
             press: self.press,
             body: self.params.body_clearance_m,
             link: self.params.link_clearance_m,
             air,
-        };
-        self.model.collision(self.terrain, body, q, planted, &c)
+        }
     }
 
     /// The swing of `leg` from `a` to `b` with the body at `body` and the other legs at `q`:
-    /// joint targets of its waypoints, the highest tip lift (m), or the check that failed.
+    /// its joint targets (the track's path in Cartesian space, lift, over the terrain, above
+    /// the placement, down, solved by inverse kinematics every `SWING_STEP_M` of tip travel so
+    /// that the joint path follows it), the highest tip lift (m) and the path's duration (s),
+    /// or the check that failed. The clearance is checked on the [`JointPath`] that
+    /// execution follows, sampled along its time, not only at its waypoints.
     fn swing(
         &self,
         body: &BodyPose,
@@ -454,7 +466,7 @@ impl<'t> Planner<'t> {
         leg: usize,
         a: &Placement,
         b: &Placement,
-    ) -> Result<(Vec<[f64; N_JOINTS]>, f64), &'static str> {
+    ) -> Result<(Vec<[f64; N_JOINTS]>, f64, f64), &'static str> {
         let c = self.params.clearance_m;
         let r = self.model.track_r;
         let xs = [a.tip.x, a.wrist.x, b.tip.x, b.wrist.x];
@@ -465,7 +477,8 @@ impl<'t> Planner<'t> {
         let up = Vector3::z();
         let lift_a = (a.tip.z.max(a.wrist.z) + c).max(z_top) - a.tip.z.max(a.wrist.z);
         let over_b = z_top - b.tip.z.max(b.wrist.z);
-        let ends: Vec<(Vector3<f64>, Vector3<f64>)> = vec![
+        let ends: [(Vector3<f64>, Vector3<f64>); 6] = [
+            (a.tip, a.wrist),
             (a.tip + up * c.min(lift_a), a.wrist + up * c.min(lift_a)),
             (a.tip + up * lift_a, a.wrist + up * lift_a),
             (
@@ -475,47 +488,58 @@ impl<'t> Planner<'t> {
             (b.tip + up * 0.02, b.wrist + up * 0.02),
             (b.tip, b.wrist),
         ];
-        let mut out = Vec::with_capacity(ends.len());
-        let mut prev = leg_q(q, leg);
-        let mut planted = [true; 4];
-        planted[leg] = false;
-        for (i, (tip, wrist)) in ends.iter().enumerate() {
-            let ql = self
-                .model
-                .leg_ik(leg, body, tip, wrist)
-                .ok_or("swing reach")?;
-            let full = Self::with_leg(q, leg, &ql);
-            let last = i + 1 == ends.len();
-            if !last {
-                // Leaving and reaching a surface the track may touch it (the lift straight
-                // up along a riser it stands against); over the terrain it clears it.
-                let near = i == 0 || i + 2 == ends.len();
-                let air = if near {
-                    -0.003 - self.press
-                } else {
-                    AIR_CLEARANCE_M
-                };
-                if self.collision(body, &full, planted, air).is_some() {
-                    return Err("swing clearance");
-                }
-                // Half way in joint space from the previous waypoint.
-                let mid: [f64; 4] = std::array::from_fn(|j| 0.5 * (prev[j] + ql[j]));
-                let air = if i == 0 {
-                    -0.003 - self.press
-                } else {
-                    AIR_CLEARANCE_M
-                };
+        // Waypoints every `SWING_STEP_M` of tip travel along each leg of the path, each
+        // tagged with whether the track may touch the terrain there: leaving its surface (the
+        // first leg of the path: a lift straight up along a riser it stands against) and
+        // reaching the new one (the last).
+        let mut out = Vec::new();
+        let mut touching = Vec::new();
+        let last_seg = ends.len() - 2;
+        for (k, w) in ends.windows(2).enumerate() {
+            let n = ((w[1].0 - w[0].0).norm() / SWING_STEP_M).ceil().max(1.0) as usize;
+            for i in 1..=n {
+                let f = i as f64 / n as f64;
+                let tip = w[0].0 + (w[1].0 - w[0].0) * f;
+                let wrist = w[0].1 + (w[1].1 - w[0].1) * f;
+                let ql = self
+                    .model
+                    .leg_ik(leg, body, &tip, &wrist)
+                    .ok_or("swing reach")?;
+                out.push(Self::with_leg(q, leg, &ql));
+                touching.push(k == 0 || k == last_seg);
+            }
+        }
+        // The joint path execution follows, sampled in time.
+        let mut points: Vec<Vec<f64>> = vec![leg_q(q, leg).to_vec()];
+        points.extend(out.iter().map(|w| leg_q(w, leg).to_vec()));
+        let path = JointPath::through(&points, self.max_acc, 0.05).map_err(|_| "swing path")?;
+        let iso = body.iso();
+        let c_touch = self.clearances(-0.003 - self.press);
+        let c_air = self.clearances(AIR_CLEARANCE_M);
+        let mut full = *q;
+        let mut ql = [0.0; 4];
+        for (seg, traj) in path.segments.iter().enumerate() {
+            let dur = traj.duration_s();
+            // The track's last waypoint is its placement: no check there (it rests on it).
+            let samples: &[f64] = if seg + 1 == path.segments.len() {
+                &[0.5]
+            } else {
+                &[0.5, 1.0]
+            };
+            for &f in samples {
+                traj.positions_at(f * dur, &mut ql);
+                full[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
+                let c = if touching[seg] { &c_touch } else { &c_air };
                 if self
-                    .collision(body, &Self::with_leg(q, leg, &mid), planted, air)
+                    .model
+                    .leg_collision(self.terrain, &iso, &full, leg, false, c)
                     .is_some()
                 {
                     return Err("swing clearance");
                 }
             }
-            prev = ql;
-            out.push(full);
         }
-        Ok((out, lift_a.max(over_b)))
+        Ok((out, lift_a.max(over_b), path.duration_s()))
     }
 
     /// Body poses from which `leg` can lift out of stance `n`: the four tracks reached and
@@ -642,7 +666,8 @@ impl<'t> Planner<'t> {
                 first_fail = "clearance";
                 continue;
             }
-            let (swing, lift) = match self.swing(&body, &lp.q_shift, leg, &n.place[leg], to) {
+            let (swing, lift, t_path) = match self.swing(&body, &lp.q_shift, leg, &n.place[leg], to)
+            {
                 Ok(s) => s,
                 Err(e) => {
                     first_fail = e;
@@ -687,13 +712,7 @@ impl<'t> Planner<'t> {
             // Energy: holding heat over each move's duration, plus positive work.
             let t_shift =
                 PlanModel::move_time(&n.q, &lp.q_shift, self.max_acc, 0.05) + self.settle_s;
-            let mut t_swing = 0.0;
-            let mut prev = lp.q_shift;
-            for wp in &swing {
-                t_swing += PlanModel::move_time(&prev, wp, self.max_acc, 0.05);
-                prev = *wp;
-            }
-            t_swing += self.settle_s;
+            let t_swing = t_path + self.settle_s;
             let com_b = self.model.com(&body, &lp.q_shift);
             let weight = self.model.mass * self.model.g;
             let leg_share = self.model.leg_mass(leg) / self.model.mass;
