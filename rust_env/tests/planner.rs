@@ -296,3 +296,21 @@ fn a_half_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
     let s = sim.state();
     assert!(s.body_pos[0] > sim.terrain().goal_x_m, "{:?}", s.body_pos);
 }
+
+#[test]
+fn a_climber_off_its_goal_level_names_the_track_and_the_level() {
+    use cricket_env::locomotion::planner::execute::SearchClimber;
+    let g = gait();
+    let mut sim = flat_sim(&g);
+    let x0 = sim.state().body_pos[0];
+    let on = SearchClimber::new(&mut sim, g.clone(), 0.0, x0 - 1.0).expect("climber");
+    assert_eq!(on.off_goal(), None);
+    drop(on);
+    let off = SearchClimber::new(&mut sim, g, 0.05, x0 - 1.0).expect("climber");
+    let why = off.off_goal().expect("off the goal level");
+    assert!(
+        why.contains("track fl") && why.contains("goal level is 0.050"),
+        "{why}"
+    );
+    assert!(!off.at_goal());
+}

@@ -2190,12 +2190,11 @@ pub fn run_climb(
     let (cycles, failure, success, min_margin_m, body_contact_steps, trace) =
         if params.planner.enabled {
             let mut c = SearchClimber::new(sim, params.clone(), goal_z, edge_x)?;
-            let failure = c.climb().err().map(|e| e.to_string());
-            let success = failure.is_none() && c.at_goal();
-            let failure = match failure {
-                None if !success => Some("the plan ended off the goal level".to_string()),
-                f => f,
-            };
+            let failure = c.climb().err().map(|e| e.to_string()).or_else(|| {
+                c.off_goal()
+                    .map(|why| format!("the plan ended off the goal level: {why}"))
+            });
+            let success = failure.is_none();
             let out = (
                 c.stats.motions,
                 failure,

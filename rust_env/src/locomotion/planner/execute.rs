@@ -262,15 +262,34 @@ impl<'a> SearchClimber<'a> {
 
     /// Whether every track rests on the goal level now (measured).
     pub fn at_goal(&self) -> bool {
+        self.off_goal().is_none()
+    }
+
+    /// The first track not resting on the goal level now (measured), described: a track
+    /// rests where its underside comes nearest the terrain under it (it may overhang lower
+    /// ground, as a rear track does with its tip past the edge behind it).
+    pub fn off_goal(&self) -> Option<String> {
         let (tips, wrists) = self.measured_tracks();
-        (0..4).all(|l| {
-            let lo = if tips[l].z < wrists[l].z {
-                tips[l]
-            } else {
-                wrists[l]
-            };
-            let h = self.terrain.height_at(lo.x, lo.y);
-            (h - self.goal.level).abs() < 0.01 && lo.z - h < self.model.track_r + 0.03
+        let r = self.model.track_r;
+        (0..4).find_map(|l| {
+            let (gap, at, h) = (0..=20)
+                .map(|i| {
+                    let p = wrists[l] + (tips[l] - wrists[l]) * (i as f64 / 20.0);
+                    let h = self.terrain.height_at(p.x, p.y);
+                    (p.z - r - h, p.x, h)
+                })
+                .fold(
+                    (f64::INFINITY, 0.0, 0.0),
+                    |a, b| if b.0 < a.0 { b } else { a },
+                );
+            let on = (h - self.goal.level).abs() < 0.01 && gap < 0.03;
+            (!on).then(|| {
+                format!(
+                    "track {} comes nearest the ground at x {at:.3}, {gap:.3} m above level \
+                     {h:.3} (the goal level is {:.3})",
+                    LEG_NAMES[l], self.goal.level
+                )
+            })
         })
     }
 

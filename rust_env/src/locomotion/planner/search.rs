@@ -60,6 +60,14 @@ struct LiftPose {
     heat: std::cell::OnceCell<Option<(f64, f64)>>,
 }
 
+/// A swing's joint targets ([`Planner::swing`]), whether the track may touch the terrain
+/// on the way to each, and the highest tip lift (m).
+struct Swing {
+    waypoints: Vec<[f64; N_JOINTS]>,
+    touching: Vec<bool>,
+    lift: f64,
+}
+
 /// A stance of the plan: the four placements, the body pose, the joint angles and the heat
 /// rate of holding it (W).
 #[derive(Clone, Debug)]
@@ -456,9 +464,9 @@ impl<'t> Planner<'t> {
     /// The swing of `leg` from `a` to `b` with the body at `body` and the other legs at `q`:
     /// its joint targets (the track's path in Cartesian space, lift, over the terrain, above
     /// the placement, down, solved by inverse kinematics every `SWING_STEP_M` of tip travel so
-    /// that the joint path follows it), the highest tip lift (m) and the path's duration (s),
-    /// or the check that failed. The clearance is checked on the [`JointPath`] that
-    /// execution follows, sampled along its time, not only at its waypoints.
+    /// that the joint path follows it) and the highest tip lift (m), or the check that
+    /// failed. Its clearance is checked by [`Planner::swing_path`], last (it is the costliest
+    /// check), on the [`JointPath`] that execution follows, sampled along its time.
     fn swing(
         &self,
         body: &BodyPose,
@@ -466,7 +474,7 @@ impl<'t> Planner<'t> {
         leg: usize,
         a: &Placement,
         b: &Placement,
-    ) -> Result<(Vec<[f64; N_JOINTS]>, f64, f64), &'static str> {
+    ) -> Result<Swing, &'static str> {
         let c = self.params.clearance_m;
         let r = self.model.track_r;
         let xs = [a.tip.x, a.wrist.x, b.tip.x, b.wrist.x];
@@ -509,7 +517,52 @@ impl<'t> Planner<'t> {
                 touching.push(k == 0 || k == last_seg);
             }
         }
-        // The joint path execution follows, sampled in time.
+        // A cheap first check: each waypoint and the joint-space midpoint before it (the
+        // path's samples are checked later, on the edges that pass everything else).
+        let iso = body.iso();
+        let c_touch = self.clearances(-0.003 - self.press);
+        let c_air = self.clearances(AIR_CLEARANCE_M);
+        let mut prev = leg_q(q, leg);
+        let mut full = *q;
+        for (i, w) in out.iter().enumerate() {
+            let ql = leg_q(w, leg);
+            let c = if touching[i] { &c_touch } else { &c_air };
+            let mid: [f64; 4] = std::array::from_fn(|j| 0.5 * (prev[j] + ql[j]));
+            let ends: &[[f64; 4]] = if i + 1 == out.len() {
+                &[mid]
+            } else {
+                &[mid, ql]
+            };
+            for qs in ends {
+                full[leg * 4..leg * 4 + 4].copy_from_slice(qs);
+                if self
+                    .model
+                    .leg_collision(self.terrain, &iso, &full, leg, false, c)
+                    .is_some()
+                {
+                    return Err("swing clearance");
+                }
+            }
+            prev = ql;
+        }
+        Ok(Swing {
+            waypoints: out,
+            touching,
+            lift: lift_a.max(over_b),
+        })
+    }
+
+    /// The duration (s) of `swing`'s joint path from `q` (the [`JointPath`] execution
+    /// follows), or `Err` if the path, sampled in time, brings the leg into the terrain or
+    /// its partner's track (a track may touch the terrain leaving and reaching a surface).
+    fn swing_path(
+        &self,
+        body: &BodyPose,
+        q: &[f64; N_JOINTS],
+        leg: usize,
+        swing: &Swing,
+    ) -> Result<f64, &'static str> {
+        let (out, touching) = (&swing.waypoints, &swing.touching);
         let mut points: Vec<Vec<f64>> = vec![leg_q(q, leg).to_vec()];
         points.extend(out.iter().map(|w| leg_q(w, leg).to_vec()));
         let path = JointPath::through(&points, self.max_acc, 0.05).map_err(|_| "swing path")?;
@@ -539,7 +592,7 @@ impl<'t> Planner<'t> {
                 }
             }
         }
-        Ok((out, lift_a.max(over_b), path.duration_s()))
+        Ok(path.duration_s())
     }
 
     /// Body poses from which `leg` can lift out of stance `n`: the four tracks reached and
@@ -666,14 +719,14 @@ impl<'t> Planner<'t> {
                 first_fail = "clearance";
                 continue;
             }
-            let (swing, lift, t_path) = match self.swing(&body, &lp.q_shift, leg, &n.place[leg], to)
-            {
+            let sw = match self.swing(&body, &lp.q_shift, leg, &n.place[leg], to) {
                 Ok(s) => s,
                 Err(e) => {
                     first_fail = e;
                     continue;
                 }
             };
+            let (swing, lift) = (&sw.waypoints, sw.lift);
             // Margins along the swing (the leg's mass moves the COM).
             if swing[..swing.len() - 1]
                 .iter()
@@ -700,6 +753,13 @@ impl<'t> Planner<'t> {
             let Some((h4, h3)) = *heat else {
                 first_fail = "equilibrium";
                 continue;
+            };
+            let t_path = match self.swing_path(&body, &lp.q_shift, leg, &sw) {
+                Ok(t) => t,
+                Err(e) => {
+                    first_fail = e;
+                    continue;
+                }
             };
             let four_b = after.map(Some);
             let Some((h4b, _)) =
@@ -728,7 +788,7 @@ impl<'t> Planner<'t> {
                 motion: Motion::Step {
                     leg,
                     shift: lp.q_shift,
-                    swing,
+                    swing: sw.waypoints,
                 },
                 energy_j: energy,
                 duration_s: t_shift + t_swing,
