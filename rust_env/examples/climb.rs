@@ -2,7 +2,8 @@
 //! (rises in h_t). Set CRICKET_CLIMB_VERBOSE=1 to print every move, CRICKET_GYM_CONFIG_DIR to use
 //! another configs/ folder (for tuning the gait), CRICKET_CLIMB_SCALES="mass friction motor" to
 //! scale the robot as the environments' domain randomisation does, CRICKET_CLIMB_STEPS and
-//! CRICKET_CLIMB_TREAD (m) to climb a staircase.
+//! CRICKET_CLIMB_TREAD (m) to climb a staircase, CRICKET_CLIMB_PLANNER=search to climb with the
+//! search-based planner (each motion's predicted and measured energy and time printed).
 use cricket_env::locomotion::climb::{run_climb, scale_robot, stairs_climb_setup_with};
 use cricket_env::physics::terrain::StairsSpec;
 fn main() {
@@ -48,6 +49,12 @@ fn main() {
                 p.predicted_j,
                 p.log.join(", ")
             );
+            for r in &p.records {
+                println!(
+                    "    {:<17} predicted {:6.1} J {:5.2} s, measured {:6.1} J {:5.2} s",
+                    r.motion, r.predicted_j, r.predicted_s, r.measured_j, r.measured_s
+                );
+            }
         }
         let s = sim.state();
         println!("rise {rise}: success {} fail {:?} t {:.1}s E {:.1} J E/m {:.1} margin {:.3} bodyc {} cycles {} phases {:?} body {:?} wall {:.2}s",

@@ -291,6 +291,15 @@ fn a_half_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
         assert!(stats.log.contains(&step), "{leg} never steps: {stats:?}");
     }
     assert!(stats.predicted_j > 0.0 && stats.planning_s > 0.0);
+    // Each motion carried out is recorded, predicted beside measured; the durations agree.
+    assert_eq!(stats.records.len(), stats.motions);
+    for r in &stats.records {
+        assert!(r.measured_j > 0.0 && r.predicted_j > 0.0, "{r:?}");
+        assert!(
+            (r.measured_s - r.predicted_s).abs() < 0.05 * r.predicted_s + 0.05,
+            "{r:?}"
+        );
+    }
     assert!(rep.energy.total_j > 0.0);
     // Every track on the tread, past its edge.
     let s = sim.state();

@@ -29,8 +29,25 @@ pub struct PlanStats {
     pub motions: usize,
     /// Nodes expanded over all plans.
     pub expansions: usize,
-    /// The motions carried out, named.
+    /// The motions carried out, named, and the re-plans between them.
     pub log: Vec<String>,
+    /// Each motion carried out: what the plan predicted and what the meter measured.
+    pub records: Vec<MotionRecord>,
+}
+
+/// One motion carried out ([`PlanStats::records`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MotionRecord {
+    /// The motion, named.
+    pub motion: String,
+    /// Predicted energy (J).
+    pub predicted_j: f64,
+    /// Measured energy (J): the energy meter over the motion.
+    pub measured_j: f64,
+    /// Predicted duration (s).
+    pub predicted_s: f64,
+    /// Measured duration (s).
+    pub measured_s: f64,
 }
 
 /// The search-based climber on one simulation.
@@ -231,7 +248,19 @@ impl<'a> SearchClimber<'a> {
             self.stats.expansions += plan.expansions;
             let mut drifted = false;
             for (i, e) in plan.edges.iter().enumerate() {
+                let (e0, t0) = {
+                    let st = self.r.sim.state();
+                    (st.energy.total_j, st.time_s)
+                };
                 self.execute(&e.motion)?;
+                let st = self.r.sim.state();
+                self.stats.records.push(MotionRecord {
+                    motion: e.motion.describe(),
+                    predicted_j: e.energy_j,
+                    measured_j: st.energy.total_j - e0,
+                    predicted_s: e.duration_s,
+                    measured_s: st.time_s - t0,
+                });
                 self.stats.predicted_j += e.energy_j;
                 self.stats.motions += 1;
                 self.stats.log.push(e.motion.describe());
