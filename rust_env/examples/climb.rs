@@ -51,8 +51,8 @@ fn main() {
             );
             for r in &p.records {
                 println!(
-                    "    {:<17} predicted {:6.1} J {:5.2} s, measured {:6.1} J {:5.2} s",
-                    r.motion, r.predicted_j, r.predicted_s, r.measured_j, r.measured_s
+                    "    {:<17} predicted {:6.1} J {:5.2} s, measured {:6.1} J {:5.2} s, margin {:.3} m",
+                    r.motion, r.predicted_j, r.predicted_s, r.measured_j, r.measured_s, r.min_margin_m
                 );
             }
         }

@@ -1,7 +1,11 @@
 //! Plan (without carrying it out) a climb of one step: `cargo run --release --example plan_step -- 2`
-//! (rises in h_t; `PLAN_DOWN=1` descends them, `PLAN_EXP` sets the search's expansions, 200).
+//! (rises in h_t; `PLAN_DOWN=1` descends them, `PLAN_EXP` sets the search's expansions, 200;
+//! `PLAN_START="fl fr rl rr x z pitch"` plans from the stance with those level tracks' tip x and
+//! that body pose, m and rad, instead of the robot's start).
 use cricket_env::locomotion::climb::{stairs_climb_setup, SETTLE_STEPS};
 use cricket_env::locomotion::planner::execute::SearchClimber;
+use cricket_env::locomotion::planner::model::BodyPose;
+use cricket_env::locomotion::planner::search::Goal;
 use cricket_env::physics::terrain::StairsSpec;
 fn main() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
@@ -25,7 +29,33 @@ fn main() {
         let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
         let c = SearchClimber::new(&mut sim, g, top, edge).unwrap();
         let t = std::time::Instant::now();
-        match c.plan() {
+        let planned = match std::env::var("PLAN_START") {
+            Ok(v) => {
+                let a: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                assert_eq!(a.len(), 7, "PLAN_START takes 7 numbers, got {v:?}");
+                let planner = c.planner();
+                let body = BodyPose {
+                    x: a[4],
+                    y: 0.0,
+                    z: a[5],
+                    pitch: a[6],
+                };
+                match planner.stance_from([a[0], a[1], a[2], a[3]], [0.0; 4], body) {
+                    Ok(start) => planner
+                        .plan(
+                            &start,
+                            &Goal {
+                                level: top,
+                                edge_x: edge,
+                            },
+                        )
+                        .map_err(|e| e.to_string()),
+                    Err(e) => Err(format!("the start stance: {e}")),
+                }
+            }
+            Err(_) => c.plan().map_err(|e| e.to_string()),
+        };
+        match planned {
             Ok(p) => {
                 println!(
                     "rise {rise}: {} edges, predicted {:.1} J, {:.1} s, {} expansions, {:.2} s",

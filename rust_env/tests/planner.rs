@@ -295,6 +295,7 @@ fn a_half_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
     assert_eq!(stats.records.len(), stats.motions);
     for r in &stats.records {
         assert!(r.measured_j > 0.0 && r.predicted_j > 0.0, "{r:?}");
+        assert!(r.min_margin_m > 0.0, "{r:?}");
         assert!(
             (r.measured_s - r.predicted_s).abs() < 0.05 * r.predicted_s + 0.05,
             "{r:?}"

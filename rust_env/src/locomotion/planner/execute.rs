@@ -48,6 +48,8 @@ pub struct MotionRecord {
     pub predicted_s: f64,
     /// Measured duration (s).
     pub measured_s: f64,
+    /// Least measured stability margin over the motion (m).
+    pub min_margin_m: f64,
 }
 
 /// The search-based climber on one simulation.
@@ -252,7 +254,10 @@ impl<'a> SearchClimber<'a> {
                     let st = self.r.sim.state();
                     (st.energy.total_j, st.time_s)
                 };
+                let margin_before = std::mem::replace(&mut self.r.min_margin_m, f64::INFINITY);
                 self.execute(&e.motion)?;
+                let min_margin_m = self.r.min_margin_m;
+                self.r.min_margin_m = margin_before.min(min_margin_m);
                 let st = self.r.sim.state();
                 self.stats.records.push(MotionRecord {
                     motion: e.motion.describe(),
@@ -260,6 +265,7 @@ impl<'a> SearchClimber<'a> {
                     measured_j: st.energy.total_j - e0,
                     predicted_s: e.duration_s,
                     measured_s: st.time_s - t0,
+                    min_margin_m,
                 });
                 self.stats.predicted_j += e.energy_j;
                 self.stats.motions += 1;
