@@ -2,7 +2,7 @@
 
 import os
 from collections.abc import Mapping
-from typing import Any, Final, Self, TypeAlias, TypedDict
+from typing import Any, Final, Literal, Self, TypeAlias, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -167,7 +167,17 @@ class _ClimbResult(TypedDict):
     rise_m: float
     tread_m: float
     n_steps: int
+    direction: Literal["up", "down"]
     seed: int
+    randomized: bool
+    mass_scale: float
+    friction_scale: float
+    motor_scale: float
+    planner: Literal["rules", "search"]
+    predicted_energy_j: float | None
+    planning_s: float | None
+    plans: int | None
+    expansions: int | None
     success: bool
     failure: str | None
     time_s: float
@@ -228,6 +238,8 @@ def run_climb(
     n_steps: int = 1,
     seed: int = 0,
     max_cycles: int = 40,
+    descending: bool = False,
+    randomize: bool = False,
 ) -> _ClimbResult:
     """Run the scripted climbing gait (Section III, Fig. 4) on a staircase and report it.
 
@@ -250,6 +262,16 @@ def run_climb(
     1-3) and the trace (``trace_*``, one entry per control step; ``trace_phase`` 0-3 as
     floats) cover the climb after the settle: ``sum(trace_step_j)`` is ``energy_j`` less the
     settle's energy (``run_climb(..., max_cycles=0)["energy_j"]``).
+
+    ``descending``: the same steps going down (``direction`` ``"down"``; ``rise_m``, the goal
+    level less the start level, is then negative): the robot starts on the top level and the
+    goal is the floor past the last edge. Neither climber descends yet, so such a climb is a
+    failure whose ``failure`` names the climber and its reason. ``randomize``: the robot's
+    ``mass_scale``, ``friction_scale`` and ``motor_scale`` are those ``CricketStairs-v0`` with
+    ``domain_randomization`` draws at a reset with ``seed`` (``configs/env/``'s ``randomize``
+    ranges); without it they are 1. ``planner`` is ``"search"`` when ``gait/climb.yaml``'s
+    ``planner.enabled`` is set, with its ``predicted_energy_j`` (J), ``planning_s`` (wall s),
+    ``plans`` and ``expansions``; the rule-based climber (``"rules"``) has them None.
     """
 
 def mode_switch_defaults() -> dict[str, float]:

@@ -49,6 +49,32 @@ def _positive_int(text: str) -> int:
     return n
 
 
+MAX_SEED = 2**63 - 1
+"""The largest reset seed the core takes."""
+
+
+def _robot_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of robots >= 1, got {text!r}"
+        ) from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a number of robots >= 1, got {n}")
+    return n
+
+
+def _seed(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if not 0 <= n <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected a seed in [0, 2**63 - 1], got {n}")
+    return n
+
+
 def _count(n: int, noun: str) -> str:
     """``1 episode``, ``2 episodes``."""
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
@@ -72,7 +98,11 @@ def _add_climb(sub: Any) -> None:
             "climb_table.csv, fig5_energy_per_step.png, fig6_power.png, roll_vs_walk.png and "
             "roll_vs_walk.csv. Failed climbs are reported as failures, with their reason. "
             f"Walking at obstacle height 0 is run on a {LOWEST_WALK_HT:g} h_t step (the gait "
-            "needs a step to climb)."
+            "needs a step to climb). --down descends the steps instead; --robots N --seed S "
+            "climbs each rise with N domain-randomised robots, drawn from reset seeds S, S+1, "
+            "..., S+N-1 as CricketStairs-v0 with domain_randomization draws them. A building "
+            "flight: --rise 1.7 --tread 0.28 --steps 8. Progress goes to stderr (a bar when "
+            "tqdm is installed and stderr is a terminal, else a counted line per run)."
         ),
     )
     p.add_argument(
@@ -107,9 +137,39 @@ def _add_climb(sub: Any) -> None:
         "committed results)",
     )
     p.add_argument(
+        "--down",
+        action="store_true",
+        help="descend the same steps: the robot starts on the top level, the goal is the "
+        "floor past the last edge (neither climber descends: each such climb is reported "
+        "as a failure, with the climber's reason)",
+    )
+    p.add_argument(
+        "--robots",
+        type=_robot_count,
+        default=None,
+        metavar="N",
+        help="climb each rise with N domain-randomised robots (configs/env/common.yaml's "
+        "randomize ranges) instead of the nominal one; with --seed S their reset seeds are "
+        "S, S+1, ..., S+N-1 (default: the nominal robot; --seed alone: one robot)",
+    )
+    p.add_argument(
+        "--seed",
+        type=_seed,
+        default=None,
+        metavar="S",
+        help="base reset seed of the randomised robots (default 0; implies --robots 1 when "
+        "--robots is not given)",
+    )
+    p.add_argument(
         "--json",
         action="store_true",
-        help="print one JSON object per climb on stdout (and nothing else)",
+        help="print one JSON object per climb on stdout (and nothing else; progress and "
+        "notes go to stderr)",
+    )
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (the counted line per run stays on stderr)",
     )
     p.add_argument(
         "--sweep",
@@ -133,7 +193,8 @@ def _add_climb(sub: Any) -> None:
         default=None,
         metavar="FILE",
         help="also record the first climb, every control step, into FILE for `cricket-gym "
-        "replay` (the same gait as CricketStairs-v0 with a zero residual)",
+        "replay` (the same gait as CricketStairs-v0 with a zero residual; with --robots, the "
+        "first robot; not with --down)",
     )
     p.set_defaults(func=_climb)
 
@@ -146,19 +207,55 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
+def _climb_seeds(args: argparse.Namespace) -> list[int] | None:
+    """The randomised robots' reset seeds (None: the nominal robot)."""
+    if args.robots is None and args.seed is None:
+        return None
+    from .results import robot_seeds
+
+    n = 1 if args.robots is None else args.robots
+    seed = 0 if args.seed is None else args.seed
+    if seed + n - 1 > MAX_SEED:
+        raise CricketGymError(
+            f"--seed {seed} with --robots {n}: the last seed {seed + n - 1} is above "
+            "2**63 - 1; choose a smaller --seed"
+        )
+    return robot_seeds(n, seed)
+
+
 def _climb(args: argparse.Namespace) -> int:
     from . import results
 
     rises = args.rise if args.rise else [1.0, 2.0, 3.0, 4.0]
+    seeds = _climb_seeds(args)
+    if args.record is not None and args.down:
+        raise CricketGymError(
+            "--record records an upward climb (CricketStairs-v0 has no descent); "
+            "drop --record or --down"
+        )
     out = args.out if args.out is not None else _run_folder("climb")
-    res = results.run_all(rises, args.tread, args.steps, args.sweep, args.jobs)
+    res = results.run_all(
+        rises,
+        args.tread,
+        args.steps,
+        args.sweep,
+        args.jobs,
+        seeds=seeds,
+        descending=args.down,
+        progress_bar=not args.no_progress,
+    )
     files = results.write_all(out, res)
     for f in files:
         print(f"wrote {f}", file=sys.stderr)
     if args.record is not None:
         from .replay.cli import record_climb, record_note
 
-        record_climb(rises[0], args.tread, args.steps, args.record)
+        if seeds is None:
+            record_climb(rises[0], args.tread, args.steps, args.record)
+        else:
+            record_climb(
+                rises[0], args.tread, args.steps, args.record, seed=seeds[0], randomized=True
+            )
         print(record_note(args.record), file=sys.stderr)
     if args.json:
         for r in res.climbs:

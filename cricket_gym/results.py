@@ -1,7 +1,8 @@
 """The paper's climbing results, reproduced: tables and figures from scripted runs.
 
-:func:`run_all` runs the climbs and the rolling-versus-walking sweep (in threads: the core
-releases the GIL); :func:`write_climb_table`, :func:`plot_energy_per_step`,
+:func:`run_all` runs the climbs (up or down the steps, the nominal robot or domain-randomised
+ones) and the rolling-versus-walking sweep (in threads: the core releases the GIL), with a
+progress bar on stderr; :func:`write_climb_table`, :func:`plot_energy_per_step`,
 :func:`plot_power` and :func:`write_roll_vs_walk` turn the results into the files
 ``cricket-gym climb`` writes. Every number in them comes from the runs; only the paper's
 climbing times (:data:`PAPER_TIME_S`) are reference values typed in from the paper.
@@ -15,7 +16,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -61,6 +62,29 @@ class Job:
     rise_ht: float
     tread_m: float = 0.6
     n_steps: int = 1
+    seed: int | None = None
+    """A climb's domain-randomised robot, drawn from this reset seed; None: the nominal robot."""
+    descending: bool = False
+    """A climb down the steps (the robot starts on the top level)."""
+
+    def label(self) -> str:
+        """How the progress lines name the run: ``climb 1 h_t down, seed 3``."""
+        text = f"{self.kind} {self.rise_ht:g} h_t"
+        if self.kind == "climb" and self.descending:
+            text += " down"
+        if self.seed is not None:
+            text += f", seed {self.seed}"
+        return text
+
+
+def robot_seeds(n_robots: int, seed: int) -> list[int]:
+    """The reset seeds of ``n_robots`` domain-randomised robots from base seed `seed`:
+    ``seed, seed + 1, ..., seed + n_robots - 1``."""
+    if n_robots < 1:
+        raise ValueError(f"n_robots must be >= 1, got {n_robots}")
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    return [seed + i for i in range(n_robots)]
 
 
 @dataclass
@@ -84,6 +108,7 @@ def _errored(job: Job, err: Exception) -> dict[str, Any]:
     r: dict[str, Any] = {
         "rise_ht": job.rise_ht,
         "rise_m": nan,
+        "seed": job.seed if job.seed is not None else 0,
         "success": False,
         "failure": f"error: {err}",
         "time_s": nan,
@@ -101,6 +126,16 @@ def _errored(job: Job, err: Exception) -> dict[str, Any]:
         r |= {
             "tread_m": job.tread_m,
             "n_steps": job.n_steps,
+            "direction": "down" if job.descending else "up",
+            "randomized": job.seed is not None,
+            "mass_scale": nan,
+            "friction_scale": nan,
+            "motor_scale": nan,
+            "planner": None,
+            "predicted_energy_j": None,
+            "planning_s": None,
+            "plans": None,
+            "expansions": None,
             "min_stability_margin_m": nan,
             "cycles": 0,
             "phase_time_s": [nan, nan, nan],
@@ -115,6 +150,60 @@ def walk_rise(h: float) -> float:
     return LOWEST_WALK_HT if h <= 0.0 else h
 
 
+class Progress:
+    """Progress of `total` runs on stderr: a tqdm bar when tqdm is installed, `bar` is True
+    and stderr is a terminal, with every finished run's line printed above it; otherwise the
+    lines alone, each counted (``[3/10]``) with the time so far and an estimate of the rest.
+    Never writes to stdout."""
+
+    def __init__(self, total: int, log: Callable[[str], None] = _log, bar: bool = True) -> None:
+        self.total, self.done, self.log = total, 0, log
+        self.t_start = time.perf_counter()
+        self._bar: Any = None
+        if bar and total > 1 and log is _log and sys.stderr.isatty():
+            try:
+                from tqdm import tqdm
+            except ImportError:
+                pass
+            else:
+                self._bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+
+    def step(self, message: str) -> None:
+        """One run finished; `message` says how it went."""
+        self.done += 1
+        if self._bar is not None:
+            self._bar.write(message, file=sys.stderr)
+            self._bar.update(1)
+            return
+        elapsed = time.perf_counter() - self.t_start
+        left = elapsed / self.done * (self.total - self.done)
+        eta = f", about {left:.0f} s left" if self.done < self.total else ""
+        width = len(str(self.total))
+        self.log(f"[{self.done:>{width}}/{self.total}] {message} ({elapsed:.0f} s so far{eta})")
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+def climb_jobs(
+    rises_ht: Sequence[float],
+    tread_m: float = 0.6,
+    n_steps: int = 1,
+    seeds: Sequence[int] | None = None,
+    descending: bool = False,
+) -> list[Job]:
+    """The requested climbs, rise by rise and, within a rise, seed by seed (`seeds` None:
+    the nominal robot once per rise)."""
+    robots: list[int | None] = [None] if seeds is None else [int(s) for s in seeds]
+    return [
+        Job("climb", float(r), tread_m, n_steps, seed, descending)
+        for r in rises_ht
+        for seed in robots
+    ]
+
+
 def run_all(
     rises_ht: Sequence[float],
     tread_m: float = 0.6,
@@ -123,27 +212,47 @@ def run_all(
     jobs: int | None = None,
     config_dir: str | os.PathLike[str] | None = None,
     log: Callable[[str], None] = _log,
+    *,
+    seeds: Sequence[int] | None = None,
+    descending: bool = False,
+    progress_bar: bool = True,
 ) -> Results:
-    """Run the climbs and the sweep's rolls and single-step walks, `jobs` at a time."""
-    wanted: list[Job] = [Job("climb", float(r), tread_m, n_steps) for r in rises_ht]
+    """Run the climbs and the sweep's rolls and single-step walks, `jobs` at a time.
+
+    Each rise is climbed once by the nominal robot, or (`seeds`) once by each domain-randomised
+    robot drawn from a seed (see :func:`robot_seeds`); `descending` climbs down the steps
+    instead. The sweep always runs the nominal robot upward. Progress goes to `log` (stderr),
+    with a bar (:class:`Progress`) unless `progress_bar` is False."""
+    requested = climb_jobs(rises_ht, tread_m, n_steps, seeds, descending)
+    wanted: list[Job] = list(requested)
     wanted += [Job("roll", float(h)) for h in sweep_ht]
     wanted += [Job("climb", walk_rise(float(h))) for h in sweep_ht]
     unique = list(dict.fromkeys(wanted))
     done: dict[Job, Any] = {}
-    t_start = time.perf_counter()
 
-    def run(job: Job) -> Any:
+    def run(job: Job) -> tuple[Any, float]:
         t0 = time.perf_counter()
         r: Any
         try:
             if job.kind == "climb":
-                r = scripted.run_climb(job.rise_ht, job.tread_m, job.n_steps, config_dir=config_dir)
+                r = scripted.run_climb(
+                    job.rise_ht,
+                    job.tread_m,
+                    job.n_steps,
+                    seed=job.seed if job.seed is not None else 0,
+                    descending=job.descending,
+                    randomize=job.seed is not None,
+                    config_dir=config_dir,
+                )
             else:
                 r = scripted.run_roll(job.rise_ht, config_dir=config_dir)
         except ConfigError:
             raise  # a bad config is not a result
         except CricketGymError as e:  # e.g. a physics blow-up while settling
             r = _errored(job, e)
+        return r, time.perf_counter() - t0
+
+    def line(job: Job, r: Any, wall_s: float) -> str:
         if job.kind == "climb":
             what = "climbed" if r["success"] else f"FAILED ({r['failure']})"
         else:
@@ -152,27 +261,36 @@ def run_all(
                 if r["success"]
                 else ("STALLED" if r["stalled"] else f"FAILED ({r['failure']})")
             )
-        log(
-            f"  {job.kind} {job.rise_ht:g} h_t: {what}, {r['time_s']:.1f} s simulated, "
-            f"{r['energy_j']:.0f} J, {r['energy_per_m']:.0f} J/m "
-            f"[{time.perf_counter() - t0:.1f} s wall]"
+        return (
+            f"{job.label()}: {what}, {r['time_s']:.1f} s simulated, "
+            f"{r['energy_j']:.0f} J, {r['energy_per_m']:.0f} J/m [{wall_s:.1f} s wall]"
         )
-        return r
 
     workers = max(1, jobs if jobs is not None else (os.cpu_count() or 1))
-    runs = "run" if len(unique) == 1 else "runs"
-    threads = "thread" if workers == 1 else "threads"
-    log(f"cricket-gym: {len(unique)} scripted {runs} on {workers} {threads}")
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        for job, r in zip(unique, pool.map(run, unique), strict=True):
-            done[job] = r
+    t_start = time.perf_counter()
+    log(f"cricket-gym: {_plural(len(unique), 'scripted run')} on {_plural(workers, 'thread')}")
+    progress = Progress(len(unique), log, bar=progress_bar)
+    try:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(run, job): job for job in unique}
+            for fut in as_completed(futures):
+                job = futures[fut]
+                r, wall_s = fut.result()
+                done[job] = r
+                progress.step(line(job, r, wall_s))
+    finally:
+        progress.close()
     log(f"cricket-gym: done in {time.perf_counter() - t_start:.1f} s")
     return Results(
-        climbs=[done[Job("climb", float(r), tread_m, n_steps)] for r in rises_ht],
+        climbs=[done[job] for job in requested],
         sweep_ht=[float(h) for h in sweep_ht],
         rolls=[done[Job("roll", float(h))] for h in sweep_ht],
         walks=[done[Job("climb", walk_rise(float(h)))] for h in sweep_ht],
     )
+
+
+def _plural(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 # ---------------------------------------------------------------------------------------
@@ -181,13 +299,24 @@ def run_all(
 
 def climb_row(r: _ClimbResult) -> dict[str, Any]:
     """One climb as a flat record (the CSV row and the ``--json`` object)."""
-    paper = paper_time_s(r["rise_ht"], r["n_steps"])
+    down = r["direction"] == "down"
+    paper = None if down else paper_time_s(r["rise_ht"], r["n_steps"])
     e = r["energy_j"]
+    randomized = r["randomized"]
     return {
         "rise_ht": r["rise_ht"],
         "rise_m": r["rise_m"],
         "n_steps": r["n_steps"],
         "tread_m": r["tread_m"],
+        "direction": r["direction"],
+        # The nominal robot has no seed: it is not drawn.
+        "seed": r["seed"] if randomized else None,
+        "mass_scale": r["mass_scale"] if randomized else None,
+        "friction_scale": r["friction_scale"] if randomized else None,
+        "motor_scale": r["motor_scale"] if randomized else None,
+        "planner": r["planner"],
+        "predicted_energy_j": r["predicted_energy_j"],
+        "planning_s": r["planning_s"],
         "success": r["success"],
         "failure": r["failure"],
         "time_s": r["time_s"],
@@ -223,7 +352,18 @@ def _md_escape(text: str) -> str:
 
 
 def climb_table_markdown(climbs: Sequence[_ClimbResult]) -> str:
-    """The climbing table in Markdown, with every failure and its reason."""
+    """The climbing table in Markdown, with every failure and its reason. Climbs down the
+    steps or by randomised robots add the columns direction and seed; climbs by the search
+    planner its predicted energy and planning time."""
+    rows = [climb_row(r) for r in climbs]
+    varied = any(row["direction"] == "down" or row["seed"] is not None for row in rows)
+    planned = any(row["predicted_energy_j"] is not None for row in rows)
+    head = ["rise (h_t)", "rise (m)", "steps"]
+    head += ["direction", "seed"] if varied else []
+    head += ["success", "time (s)", "paper (s)", "time / paper", "energy (J)"]
+    head += ["predicted (J)", "planning (s)"] if planned else []
+    head += ["E/m (J/m)", "mech (%)", "heat (%)", "min margin (m)", "body contacts"]
+    head += ["cycles", "failure"]
     lines = [
         "# Climbing a step: simulation beside the paper",
         "",
@@ -236,38 +376,32 @@ def climb_table_markdown(climbs: Sequence[_ClimbResult]) -> str:
             "1-4 h_t; the ratio and the gait cycles are shown for successful climbs only."
         ),
         "",
-        (
-            "| rise (h_t) | rise (m) | steps | success | time (s) | paper (s) | time / paper "
-            "| energy (J) | E/m (J/m) | mech (%) | heat (%) | min margin (m) | body contacts "
-            "| cycles | failure |"
-        ),
-        "|" + "---|" * 15,
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
     ]
-    for r in climbs:
-        row = climb_row(r)
-        lines.append(
-            "| "
-            + " | ".join(
-                [
-                    _fmt(row["rise_ht"], "g"),
-                    _fmt(row["rise_m"], ".3f"),
-                    str(row["n_steps"]),
-                    "yes" if row["success"] else "**NO**",
-                    _fmt(row["time_s"]),
-                    _fmt(row["paper_time_s"], "g"),
-                    _fmt(row["time_ratio_to_paper"], ".2f"),
-                    _fmt(row["energy_j"], ".0f"),
-                    _fmt(row["energy_per_m"], ".0f"),
-                    _fmt(row["mech_share_pct"]),
-                    _fmt(row["heat_share_pct"]),
-                    _fmt(row["min_stability_margin_m"], ".3f"),
-                    str(row["body_contact_steps"]),
-                    _fmt(row["cycles"]),
-                    _md_escape(row["failure"]) if row["failure"] else "",
-                ]
-            )
-            + " |"
-        )
+    for row in rows:
+        cells = [_fmt(row["rise_ht"], "g"), _fmt(row["rise_m"], ".3f"), str(row["n_steps"])]
+        if varied:
+            cells += [row["direction"], _fmt(row["seed"])]
+        cells += [
+            "yes" if row["success"] else "**NO**",
+            _fmt(row["time_s"]),
+            _fmt(row["paper_time_s"], "g"),
+            _fmt(row["time_ratio_to_paper"], ".2f"),
+            _fmt(row["energy_j"], ".0f"),
+        ]
+        if planned:
+            cells += [_fmt(row["predicted_energy_j"], ".0f"), _fmt(row["planning_s"], ".2f")]
+        cells += [
+            _fmt(row["energy_per_m"], ".0f"),
+            _fmt(row["mech_share_pct"]),
+            _fmt(row["heat_share_pct"]),
+            _fmt(row["min_stability_margin_m"], ".3f"),
+            str(row["body_contact_steps"]),
+            _fmt(row["cycles"]),
+            _md_escape(row["failure"]) if row["failure"] else "",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
     n_fail = sum(not r["success"] for r in climbs)
     lines += ["", f"{len(climbs) - n_fail} of {len(climbs)} climbs succeeded.", ""]
     return "\n".join(lines)
@@ -293,6 +427,14 @@ CSV_FIELDS = [
     "body_contact_steps",
     "cycles",
     "failure",
+    "direction",
+    "seed",
+    "mass_scale",
+    "friction_scale",
+    "motor_scale",
+    "planner",
+    "predicted_energy_j",
+    "planning_s",
 ]
 
 
@@ -334,7 +476,9 @@ def _pyplot() -> Any:
 
 def _climb_label(r: _ClimbResult) -> str:
     status = "" if r["success"] else " (FAILED)"
-    return f"{r['rise_ht']:g} h_t{status}"
+    down = " down" if r["direction"] == "down" else ""
+    seed = f", seed {r['seed']}" if r["randomized"] else ""
+    return f"{r['rise_ht']:g} h_t{down}{seed}{status}"
 
 
 def plot_energy_per_step(path: Path, climbs: Sequence[_ClimbResult]) -> Path:

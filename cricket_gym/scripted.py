@@ -29,11 +29,25 @@ def run_climb(
     seed: int = 0,
     max_cycles: int = 40,
     config_dir: str | os.PathLike[str] | None = None,
+    *,
+    descending: bool = False,
+    randomize: bool = False,
 ) -> _ClimbResult:
     """Climb ``n_steps`` steps of rise ``rise_ht`` h_t and depth ``tread_m`` m with the
     scripted gait (:func:`cricket_gym._core.run_climb`); a failed climb returns
-    ``success=False`` with its ``failure`` reason."""
-    return _core.run_climb(_config_dir(config_dir), rise_ht, tread_m, n_steps, seed, max_cycles)
+    ``success=False`` with its ``failure`` reason. ``descending`` climbs down the same steps
+    (the robot starts on the top level); ``randomize`` draws the robot from ``seed`` as
+    ``CricketStairs-v0`` with domain randomisation does."""
+    return _core.run_climb(
+        _config_dir(config_dir),
+        rise_ht,
+        tread_m,
+        n_steps,
+        seed,
+        max_cycles,
+        descending=descending,
+        randomize=randomize,
+    )
 
 
 def run_roll(

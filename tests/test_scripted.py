@@ -100,6 +100,12 @@ def test_run_climb_keys_and_energies(climb: dict[str, Any]) -> None:
     assert np.all(r["trace_step_j"] >= 0.0)
     assert np.all(r["trace_step_mech_j"] <= r["trace_step_j"] + 1e-12)
     assert r["min_stability_margin_m"] == pytest.approx(r["trace_margin_m"].min())
+    # The nominal robot going up, climbed by the rule-based gait: no planner figures.
+    assert r["direction"] == "up" and r["randomized"] is False
+    assert (r["mass_scale"], r["friction_scale"], r["motor_scale"]) == (1.0, 1.0, 1.0)
+    assert r["planner"] == "rules"
+    for key in ("predicted_energy_j", "planning_s", "plans", "expansions"):
+        assert r[key] is None, key
 
 
 def test_climb_trace_sums_to_the_energy_after_the_settle(
@@ -309,3 +315,225 @@ def test_cli_counts_read_in_the_singular() -> None:
 
     assert _count(1, "episode") == "1 episode"
     assert _count(3, "episode") == "3 episodes"
+
+
+# ---------------------------------------------------------------------------------------
+# Domain-randomised robots, descents, the planner's figures, and their command-line flags
+
+
+def _scales(r: dict[str, Any]) -> tuple[float, float, float]:
+    return (r["mass_scale"], r["friction_scale"], r["motor_scale"])
+
+
+def test_randomized_climbs_depend_on_the_seed_and_nothing_else() -> None:
+    # One gait cycle after the settle is enough to tell robots apart, and cheap.
+    a = scripted.run_climb(1.0, seed=3, max_cycles=1, randomize=True)
+    again = scripted.run_climb(1.0, seed=3, max_cycles=1, randomize=True)
+    b = scripted.run_climb(1.0, seed=4, max_cycles=1, randomize=True)
+    nominal = scripted.run_climb(1.0, seed=3, max_cycles=1)
+    assert a["randomized"] and a["seed"] == 3 and not nominal["randomized"]
+    # The scales lie in configs/env/common.yaml's ranges, and differ between seeds.
+    for r in (a, b):
+        mass, friction, motor = _scales(r)
+        assert 0.9 <= mass <= 1.1 and 0.8 <= friction <= 1.2 and 0.9 <= motor <= 1.1
+    assert _scales(a) != _scales(b) and _scales(a) != (1.0, 1.0, 1.0)
+    assert _scales(nominal) == (1.0, 1.0, 1.0)
+    # The same seed climbs the same robot, step for step.
+    assert _scales(again) == _scales(a)
+    for key in ("energy_j", "energy_mech_j", "distance_m", "time_s", "min_stability_margin_m"):
+        assert again[key] == a[key], key
+    np.testing.assert_array_equal(again["trace_step_j"], a["trace_step_j"])
+    np.testing.assert_array_equal(again["trace_x_m"], a["trace_x_m"])
+    # Another seed, or no randomisation, is another robot: the randomisation reaches the
+    # physics, not only the report.
+    assert b["energy_j"] != a["energy_j"] and nominal["energy_j"] != a["energy_j"]
+    assert not np.array_equal(b["trace_step_j"], a["trace_step_j"])
+
+
+def test_randomized_robots_are_the_environments_draws() -> None:
+    """`randomize` climbs the robot CricketStairs-v0 with domain_randomization draws at the
+    same reset seed: with a zero residual the environment runs the same gait, so every
+    control step spends the same energy."""
+    import gymnasium as gym
+
+    from cricket_gym.evaluate import zero_policy
+
+    env_id, seed, n = "cricket_gym/CricketStairs-v0", 5, 60
+    r = scripted.run_climb(1.0, seed=seed, max_cycles=1, randomize=True)
+    assert len(r["trace_step_j"]) >= n
+    env = gym.make(env_id, rise=1.0, domain_randomization=True)
+    try:
+        obs, info = env.reset(seed=seed)
+        policy = zero_policy(env_id)
+        steps = []
+        for _ in range(n):
+            obs, _, term, trunc, info = env.step(policy(obs, info))
+            assert not (term or trunc)
+            steps.append(info["step_energy_j"])
+    finally:
+        env.close()
+    np.testing.assert_allclose(steps, r["trace_step_j"][:n], rtol=1e-12, atol=0.0)
+    nominal = scripted.run_climb(1.0, seed=seed, max_cycles=1)
+    assert not np.allclose(steps, nominal["trace_step_j"][:n], rtol=1e-6)
+
+
+def test_a_descent_is_a_failure_naming_the_climber_and_its_reason() -> None:
+    r = scripted.run_climb(0.5, n_steps=2, tread_m=0.8, descending=True)
+    assert r["direction"] == "down" and r["success"] is False
+    # Going down, the goal level (the floor) is below the start: 2 steps of 0.05 m.
+    assert r["rise_m"] == pytest.approx(-0.1, abs=1e-9)
+    failure = r["failure"]
+    assert failure is not None
+    assert failure.startswith("descent of 2 steps failed: the rule-based climber has no ")
+    assert "it stopped with: " in failure and len(failure.split("it stopped with: ")[1]) > 10
+    assert r["cycles"] == 0
+    check_energies(r)  # it ran: the settle and whatever it tried are metered
+    # The same steps going up are no failure of direction.
+    up = scripted.run_climb(0.5, n_steps=2, tread_m=0.8, max_cycles=0)
+    assert up["direction"] == "up" and "descent" not in (up["failure"] or "")
+
+
+def test_planner_figures_when_the_search_planner_climbs(tmp_path: Path) -> None:
+    """With ``planner.enabled`` the result carries the search planner's prediction and
+    planning time; a search that finds no plan (here: a descent, with a small search budget
+    to fail fast) predicts nothing but still reports the time it searched."""
+    import shutil
+
+    cfg = tmp_path / "configs"
+    shutil.copytree(cg.CONFIG_DIR, cfg)
+    gait = cfg / "gait" / "climb.yaml"
+    text, n = re.subn(r"(?m)^(\s+)enabled: false", r"\1enabled: true", gait.read_text())
+    assert n == 1, "planner.enabled in gait/climb.yaml"
+    gait.write_text(text)
+    r = scripted.run_climb(0.5, config_dir=cfg)
+    assert r["planner"] == "search"
+    assert r["plans"] >= 1 and r["expansions"] >= 1, r["failure"]
+    assert r["predicted_energy_j"] is not None and r["predicted_energy_j"] > 0.0
+    assert r["planning_s"] is not None and r["planning_s"] > 0.0
+
+    text, n = re.subn(r"(?m)^(\s+)max_expansions: \d+", r"\1max_expansions: 50", text)
+    assert n == 1, "planner.max_expansions in gait/climb.yaml"
+    gait.write_text(text)
+    down = scripted.run_climb(0.5, config_dir=cfg, descending=True)
+    assert down["planner"] == "search" and not down["success"]
+    assert down["failure"].startswith("descent of 1 step failed: the search planner"), down
+    assert down["plans"] == 0 and down["predicted_energy_j"] is None
+    assert down["planning_s"] is not None and down["planning_s"] > 0.0
+
+
+def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "cricket_gym.cli", *args]
+    return subprocess.run(cmd, cwd=cwd, check=False, capture_output=True, text=True, timeout=300)
+
+
+def test_cli_climb_robots_json_is_one_clean_object_per_climb(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    p = _cli(
+        "climb", "--rise", "0.5", "1", "--robots", "2", "--seed", "3", "--json",
+        "--sweep", "0", "--out", str(out),
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    # stdout: exactly one JSON object per climb (2 rises x 2 robots), nothing else.
+    rows = [json.loads(line) for line in p.stdout.splitlines()]
+    assert len(rows) == 4 and all(isinstance(r, dict) for r in rows), p.stdout
+    assert [(r["rise_ht"], r["seed"]) for r in rows] == [(0.5, 3), (0.5, 4), (1.0, 3), (1.0, 4)]
+    for r in rows:
+        assert r["direction"] == "up"
+        assert r["planner"] == "rules"
+        assert r["predicted_energy_j"] is None and r["planning_s"] is None
+        assert 0.9 <= r["mass_scale"] <= 1.1 and 0.8 <= r["friction_scale"] <= 1.2
+    # A robot is its seed's, whatever the rise; different seeds, different robots.
+    assert rows[0]["mass_scale"] == rows[2]["mass_scale"] != rows[1]["mass_scale"]
+    direct = scripted.run_climb(1.0, seed=4, randomize=True)
+    assert rows[3]["energy_j"] == direct["energy_j"]
+    # stderr: the progress, one counted line per run (4 climbs, 1 roll, 1 walk).
+    counted = re.findall(r"^\[\s*(\d+)/6\] ", p.stderr, re.MULTILINE)
+    assert counted == [str(i) for i in range(1, 7)], p.stderr
+    assert "climb 1 h_t, seed 4: " in p.stderr
+    with (out / "climb_table.csv").open() as f:
+        table = list(csv.DictReader(f))
+    assert [(t["rise_ht"], t["seed"], t["direction"]) for t in table] == [
+        ("0.5", "3", "up"), ("0.5", "4", "up"), ("1.0", "3", "up"), ("1.0", "4", "up"),
+    ]  # fmt: skip
+    assert all(t["predicted_energy_j"] == "" and t["planning_s"] == "" for t in table)
+    md = (out / "climb_table.md").read_text()
+    assert "| direction | seed |" in md and "| 1 | 0.100 | 1 | up | 4 |" in md
+
+
+def test_cli_climb_down_reports_each_descent_as_a_failure(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    p = _cli("climb", "--rise", "0.5", "--steps", "2", "--tread", "0.8", "--down", "--json",
+             "--sweep", "0", "--out", str(out))  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    (line,) = p.stdout.splitlines()
+    row = json.loads(line)
+    assert row["direction"] == "down" and row["success"] is False and row["seed"] is None
+    assert row["failure"].startswith("descent of 2 steps failed: the rule-based climber")
+    assert row["paper_time_s"] is None and row["cycles"] is None
+    assert "climb 0.5 h_t down: FAILED (descent of 2 steps failed" in p.stderr
+    md = (out / "climb_table.md").read_text()
+    assert "| down | — | **NO** |" in md and "0 of 1 climbs succeeded." in md
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--robots", "0"], "argument --robots: expected a number of robots >= 1, got 0"),
+        (["--robots", "two"], "argument --robots: expected a whole number of robots >= 1"),
+        (["--seed", "-1"], "argument --seed: expected a seed in [0, 2**63 - 1], got -1"),
+        (["--seed", "1.5"], "argument --seed: expected a whole number >= 0, got '1.5'"),
+    ],
+)
+def test_cli_climb_bad_robot_options_say_what_was_expected(
+    args: list[str], expected: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from cricket_gym.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["climb", "--rise", "1", *args])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert expected in err, err
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--robots", "2", "--seed", str(2**63 - 1)], "the last seed 9223372036854775808 is above"),
+        (["--down", "--record", "x.npz"], "--record records an upward climb"),
+    ],
+)
+def test_cli_climb_refuses_option_combinations_before_running(
+    args: list[str], expected: str, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    from cricket_gym.cli import main
+
+    assert main(["climb", "--rise", "1", "--out", str(tmp_path / "o"), *args]) == 2
+    assert expected in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()  # nothing ran
+
+
+def test_climb_seeds_and_the_plain_progress_lines() -> None:
+    from cricket_gym import results
+    from cricket_gym.cli import _climb_seeds, build_parser
+
+    parse = build_parser().parse_args
+    assert _climb_seeds(parse(["climb"])) is None  # the nominal robot
+    assert _climb_seeds(parse(["climb", "--seed", "7"])) == [7]
+    assert _climb_seeds(parse(["climb", "--robots", "3"])) == [0, 1, 2]
+    assert _climb_seeds(parse(["climb", "--robots", "3", "--seed", "10"])) == [10, 11, 12]
+    with pytest.raises(ValueError, match="n_robots must be >= 1, got 0"):
+        results.robot_seeds(0, 1)
+    jobs = results.climb_jobs([1.0, 2.0], seeds=[5, 6], descending=True)
+    assert [(j.rise_ht, j.seed, j.descending) for j in jobs] == [
+        (1.0, 5, True), (1.0, 6, True), (2.0, 5, True), (2.0, 6, True),
+    ]  # fmt: skip
+    assert jobs[1].label() == "climb 1 h_t down, seed 6"
+
+    lines: list[str] = []
+    progress = results.Progress(3, lines.append)
+    for i in range(3):
+        progress.step(f"run {i}")
+    progress.close()
+    assert [line.split(" (")[0] for line in lines] == ["[1/3] run 0", "[2/3] run 1", "[3/3] run 2"]
+    assert "left)" in lines[0] and "left" not in lines[2]

@@ -94,20 +94,19 @@ def record_climb(
     n_steps: int,
     path: str | os.PathLike[str],
     seed: int = 0,
+    randomized: bool = False,
 ) -> Recording:
     """Record the scripted climbing gait on ``n_steps`` steps of ``rise_ht`` h_t and
     ``tread_m`` m: ``CricketStairs-v0`` with a zero residual (the gait of
     ``cricket-gym climb``, run as an environment episode, so that every control step is
-    seen)."""
+    seen). ``randomized``: the domain-randomised robot of reset seed ``seed`` (the robot
+    ``cricket-gym climb --seed`` climbs with that seed)."""
     from ..evaluate import zero_policy
 
-    return record_episode(
-        STAIRS_ID,
-        zero_policy(STAIRS_ID),
-        path,
-        seed=seed,
-        env_kwargs={"rise": rise_ht, "tread_m": tread_m, "n_steps": n_steps},
-    )
+    kwargs: dict[str, object] = {"rise": rise_ht, "tread_m": tread_m, "n_steps": n_steps}
+    if randomized:
+        kwargs["domain_randomization"] = True
+    return record_episode(STAIRS_ID, zero_policy(STAIRS_ID), path, seed=seed, env_kwargs=kwargs)
 
 
 def record_note(path: str | os.PathLike[str]) -> str:

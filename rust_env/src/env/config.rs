@@ -4,6 +4,8 @@
 
 use std::path::Path;
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -140,6 +142,38 @@ pub struct Randomization {
     pub friction_scale: Range,
     /// Scale on every motor's torque constant K_t and back-EMF constant (together).
     pub motor_scale: Range,
+}
+
+/// The robot's relative scales of one episode (1: nominal), as
+/// [`crate::locomotion::climb::scale_robot`] applies them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotScales {
+    /// Scale on every link mass.
+    pub mass: f64,
+    /// Scale on terrain and belt friction.
+    pub friction: f64,
+    /// Scale on every motor's K_t and K_emf together.
+    pub motor: f64,
+}
+
+impl RobotScales {
+    /// The nominal robot.
+    pub const NOMINAL: RobotScales = RobotScales {
+        mass: 1.0,
+        friction: 1.0,
+        motor: 1.0,
+    };
+}
+
+/// What an episode draws from its reset seed ([`EnvConfig::draw`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeDraw {
+    /// The step rise (h_t).
+    pub rise_ht: f64,
+    /// The robot's scales: [`RobotScales::NOMINAL`] without domain randomisation.
+    pub scales: RobotScales,
+    /// The obstacle course's seed (mode switch).
+    pub course_seed: u64,
 }
 
 /// Reward weights of `CricketStairs-v0`.
@@ -304,6 +338,35 @@ impl EnvConfig {
         cfg.validate(&name)?;
         cfg.validate_for(task, &name)?;
         Ok(cfg)
+    }
+
+    /// What an episode reset with `seed` draws, in this order from one ChaCha8 stream seeded
+    /// with `seed`: the rise, the mass, friction and motor scales (drawn whether or not
+    /// `domain_randomization` is on, so that the course seed after them is the same either
+    /// way; off, the scales are 1), then the course seed.
+    pub fn draw(&self, seed: u64) -> EpisodeDraw {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let rise_ht = self.rise_ht.draw(rng.random());
+        let r = &self.randomize;
+        let mut scale = |range: &Range| {
+            let u: f64 = rng.random();
+            if self.domain_randomization {
+                range.draw(u)
+            } else {
+                1.0
+            }
+        };
+        let scales = RobotScales {
+            mass: scale(&r.mass_scale),
+            friction: scale(&r.friction_scale),
+            motor: scale(&r.motor_scale),
+        };
+        let course_seed: u64 = rng.random::<u64>() >> 1;
+        EpisodeDraw {
+            rise_ht,
+            scales,
+            course_seed,
+        }
     }
 
     /// What only some tasks need: a stairs or gait-tuning episode needs a step the robot can

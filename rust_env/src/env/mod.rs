@@ -16,7 +16,7 @@ use std::path::Path;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use config::{EnvConfig, EnvFiles, Range, Task};
+pub use config::{EnvConfig, EnvFiles, EpisodeDraw, Range, RobotScales, Task};
 pub use tasks::{obs_names, ActionSpace, GAIT_TUNE_PARAMS};
 
 use crate::error::{Error, Result};

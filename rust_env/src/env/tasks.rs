@@ -7,10 +7,8 @@
 use std::f64::consts::TAU;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
-use super::config::{EnvConfig, EnvFiles, Range, Task};
+use super::config::{EnvConfig, EnvFiles, Task};
 use super::worker::Ctx;
 use super::{Info, StepOut};
 use crate::error::{Error, Result};
@@ -137,24 +135,10 @@ struct Setup {
 }
 
 fn build(task: Task, cfg: &EnvConfig, files: &EnvFiles, seed: u64) -> Result<Setup> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let rise_ht = cfg.rise_ht.draw(rng.random());
-    let r = &cfg.randomize;
-    // The draws are taken whether or not randomisation is on, so that the course seed after
-    // them is the same either way.
-    let scale = |range: &Range, u: f64| {
-        if cfg.domain_randomization {
-            range.draw(u)
-        } else {
-            1.0
-        }
-    };
-    let mass = scale(&r.mass_scale, rng.random());
-    let friction = scale(&r.friction_scale, rng.random());
-    let motor = scale(&r.motor_scale, rng.random());
-    let course_seed: u64 = rng.random::<u64>() >> 1;
+    let draw = cfg.draw(seed);
+    let (rise_ht, s, course_seed) = (draw.rise_ht, draw.scales, draw.course_seed);
     let tweak = |robot: &mut RobotConfig, sim: &mut SimConfig| {
-        crate::locomotion::climb::scale_robot(robot, sim, mass, friction, motor)
+        crate::locomotion::climb::scale_robot(robot, sim, s.mass, s.friction, s.motor)
     };
     let (mut sim, gait) = match task {
         Task::Stairs | Task::GaitTune => {

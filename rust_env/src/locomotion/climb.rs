@@ -2190,7 +2190,13 @@ pub fn run_climb(
     let (cycles, failure, success, min_margin_m, body_contact_steps, trace) =
         if params.planner.enabled {
             let mut c = SearchClimber::new(sim, params.clone(), goal_z, edge_x)?;
-            let failure = c.climb().err().map(|e| e.to_string()).or_else(|| {
+            let t_plan = std::time::Instant::now();
+            let outcome = c.climb();
+            if outcome.is_err() && c.stats.plans == 0 {
+                // No plan was found: the call was all search, and its time is planning time.
+                c.stats.planning_s = t_plan.elapsed().as_secs_f64();
+            }
+            let failure = outcome.err().map(|e| e.to_string()).or_else(|| {
                 c.off_goal()
                     .map(|why| format!("the plan ended off the goal level: {why}"))
             });

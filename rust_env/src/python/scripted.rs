@@ -10,8 +10,10 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::env::{EnvConfig, RobotScales, Task};
 use crate::locomotion::climb::{
-    run_climb as core_run_climb, stairs_climb_setup, ClimbReport, SETTLE_STEPS,
+    run_climb as core_run_climb, scale_robot, stairs_climb_setup, stairs_climb_setup_with,
+    ClimbReport, SETTLE_STEPS,
 };
 use crate::locomotion::mode_switch::ModeSwitchParams;
 use crate::locomotion::rolling::{run_roll as core_run_roll, RollParams, RollReport};
@@ -69,9 +71,21 @@ struct ClimbArgs {
     n_steps: usize,
     seed: u64,
     max_cycles: usize,
+    /// Descend the steps (the robot starts on the top level).
+    descending: bool,
+    /// Draw the robot's scales from `seed` as `CricketStairs-v0` with domain randomisation.
+    randomize: bool,
+}
+
+/// What a climb ran: its report, the control period (s) and the robot's scales.
+struct ClimbRun {
+    report: ClimbReport,
+    dt: f64,
+    scales: RobotScales,
 }
 
 impl ClimbArgs {
+    #[allow(clippy::too_many_arguments)]
     fn new(
         config_dir: PathBuf,
         rise_ht: f64,
@@ -79,6 +93,8 @@ impl ClimbArgs {
         n_steps: i64,
         seed: i64,
         max_cycles: i64,
+        descending: bool,
+        randomize: bool,
     ) -> crate::Result<Self> {
         check_positive("rise_ht", rise_ht)?;
         check_positive("tread_m", tread_m)?;
@@ -103,24 +119,62 @@ impl ClimbArgs {
             n_steps: n_steps as usize,
             seed: seed as u64,
             max_cycles: max_cycles as usize,
+            descending,
+            randomize,
         })
     }
 
-    /// Set up with [`stairs_climb_setup`] and climb.
-    fn run(&self) -> crate::Result<(ClimbReport, f64)> {
+    /// The robot's scales: with `randomize`, what `CricketStairs-v0` (`configs/env/`) with
+    /// domain randomisation draws at a reset with `seed` ([`EnvConfig::draw`]); else nominal.
+    fn scales(&self) -> crate::Result<RobotScales> {
+        if !self.randomize {
+            return Ok(RobotScales::NOMINAL);
+        }
+        let mut cfg = EnvConfig::load(&self.config_dir, Task::Stairs, &serde_yaml::Value::Null)?;
+        cfg.domain_randomization = true;
+        Ok(cfg.draw(self.seed).scales)
+    }
+
+    /// Set up with [`stairs_climb_setup`] (with the robot scaled by [`ClimbArgs::scales`])
+    /// and climb.
+    fn run(&self) -> crate::Result<ClimbRun> {
         let spec = StairsSpec {
             rise_ht: self.rise_ht,
             tread_m: self.tread_m,
             n_steps: self.n_steps,
+            descending: self.descending,
             ..Default::default()
         };
-        let (mut sim, gait) = stairs_climb_setup(&self.config_dir, spec)?;
+        let scales = self.scales()?;
+        let (mut sim, gait) = if self.randomize {
+            stairs_climb_setup_with(&self.config_dir, spec, |robot, sim| {
+                scale_robot(robot, sim, scales.mass, scales.friction, scales.motor)
+            })?
+        } else {
+            stairs_climb_setup(&self.config_dir, spec)?
+        };
         if self.seed != 0 {
             sim.reset(self.seed, None)?;
         }
         let dt = sim.sim_config().control_period_s();
-        let report = core_run_climb(&mut sim, &gait, self.max_cycles)?;
-        Ok((report, dt))
+        let mut report = core_run_climb(&mut sim, &gait, self.max_cycles)?;
+        if self.descending && !report.success {
+            let steps = if self.n_steps == 1 { "step" } else { "steps" };
+            let climber = if gait.planner.enabled {
+                "the search planner did not descend them"
+            } else {
+                "the rule-based climber has no descending gait"
+            };
+            let why = report
+                .failure
+                .take()
+                .unwrap_or_else(|| "it ended off the floor".into());
+            report.failure = Some(format!(
+                "descent of {} {steps} failed: {climber}; it stopped with: {why}",
+                self.n_steps
+            ));
+        }
+        Ok(ClimbRun { report, dt, scales })
     }
 }
 
@@ -220,12 +274,23 @@ fn bools<'py, T>(py: Python<'py>, v: &[T], f: impl Fn(&T) -> bool) -> Bound<'py,
 /// `success` is False and `failure` says why. Bad arguments raise `InvalidInputError` (or `ConfigError` for
 /// `config_dir`) naming the argument.
 ///
+/// `descending`: the same steps going down, the robot on the top level and the goal the floor
+/// past the last edge (`direction` "down"). `randomize`: the robot's mass, friction and motor
+/// scales are what `CricketStairs-v0` with domain randomisation draws at a reset with `seed`
+/// (`configs/env/`'s `randomize` ranges; `mass_scale`, `friction_scale`, `motor_scale`).
+/// With the search planner (`gait/climb.yaml`'s `planner.enabled`), `predicted_energy_j`,
+/// `planning_s`, `plans` and `expansions` are its figures; with the rule-based climber None.
+///
 /// Energies (`energy_j` = `energy_mech_j` + `energy_heat_j`), `distance_m` (the body's path
 /// length) and `energy_per_m` (eq. 8) are the energy meter's totals since reset, the settle
 /// included; `time_s` and the trace (`trace_*`, one entry per control step) cover the climb
 /// after the settle, so `sum(trace_step_j)` is `energy_j` less the settle's energy.
 #[pyfunction]
-#[pyo3(signature = (config_dir, rise_ht, tread_m=0.6, n_steps=1, seed=0, max_cycles=40))]
+#[pyo3(signature = (
+    config_dir, rise_ht, tread_m=0.6, n_steps=1, seed=0, max_cycles=40, descending=false,
+    randomize=false
+))]
+#[allow(clippy::too_many_arguments)]
 pub fn run_climb<'py>(
     py: Python<'py>,
     config_dir: PathBuf,
@@ -234,17 +299,38 @@ pub fn run_climb<'py>(
     n_steps: i64,
     seed: i64,
     max_cycles: i64,
+    descending: bool,
+    randomize: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let args = ClimbArgs::new(config_dir, rise_ht, tread_m, n_steps, seed, max_cycles)
-        .map_err(|e| to_py_err(py, e))?;
-    let (r, dt) = guarded(py, || args.run())?;
+    let args = ClimbArgs::new(
+        config_dir, rise_ht, tread_m, n_steps, seed, max_cycles, descending, randomize,
+    )
+    .map_err(|e| to_py_err(py, e))?;
+    let ClimbRun {
+        report: r,
+        dt,
+        scales,
+    } = guarded(py, || args.run())?;
     let d = PyDict::new(py);
     let e = &r.energy;
     d.set_item("rise_ht", args.rise_ht)?;
     d.set_item("rise_m", r.rise_m)?;
     d.set_item("tread_m", args.tread_m)?;
     d.set_item("n_steps", args.n_steps)?;
+    d.set_item("direction", if args.descending { "down" } else { "up" })?;
     d.set_item("seed", args.seed)?;
+    d.set_item("randomized", args.randomize)?;
+    d.set_item("mass_scale", scales.mass)?;
+    d.set_item("friction_scale", scales.friction)?;
+    d.set_item("motor_scale", scales.motor)?;
+    d.set_item("planner", if r.plan.is_some() { "search" } else { "rules" })?;
+    let plan = r.plan.as_ref();
+    // A search that found no plan predicted nothing (its time is still planning time).
+    let predicted = plan.filter(|p| p.plans > 0).map(|p| p.predicted_j);
+    d.set_item("predicted_energy_j", predicted)?;
+    d.set_item("planning_s", plan.map(|p| p.planning_s))?;
+    d.set_item("plans", plan.map(|p| p.plans))?;
+    d.set_item("expansions", plan.map(|p| p.expansions))?;
     d.set_item("success", r.success)?;
     d.set_item("failure", r.failure.as_deref())?;
     d.set_item("time_s", r.time_s)?;
