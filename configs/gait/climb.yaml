@@ -65,6 +65,7 @@ planner:
   max_step_m: 0.45          # longest swing (the rule-based gait's max_step_m)
   max_back_step_m: 0.2      # longest backward swing (staggering the front tracks before a rear lift)
   tilts_rad: [0.0, 0.3, 0.6, 0.9, 1.2, -0.3]  # tip-down tilts of a planted track (negative: resting on its wrist end)
+  knee_flip_legs: []        # legs whose swings may cross to the other knee branch in the air, through the stretched leg (none: no plan found so far uses a flip, and the extra candidates slow the search; [2, 3] plans from the rule-based gait's pre-lift stance at 1 h_t, where the posture's branch has none: see docs/results/README.md)
   clearance_m: 0.05         # swing clearance over the terrain under the path (clearance_m above)
   min_margin_m: 0.02        # every stance and lift (min_stability_margin_m above)
   lift_margin_m: 0.03       # extra margin planned for a lift (the joints' compliance eats some)
@@ -74,5 +75,6 @@ planner:
   body_height_m: 0.17       # body centre above the tracks' mean axis line (the climbing posture: 0.163)
   max_body_shift_m: 0.3
   side_shifts_m: [0.0]      # sideways body shifts before a lift: none. Over planted tracks a sideways shift turns each leg's plane (joint 1) and the track in it, which then skids on its belt's length: measured (`CRICKET_CLIMB_PLANNER=search cargo run --release --example climb -- 0.5`), a 4 cm shift slid the tracks 4 cm instead of the body, and the climb failed on the drift; without shifts it climbs
+  heuristic_step_j: [10.0, 10.0, 40.0, 40.0]  # ASSUMPTION (search guidance): the heuristic's energy of the swing still needed by each track (fl, fr, rl, rr) off the goal level. Measured at 1 h_t (`PLAN_EXP=10000 cargo run --release --example plan_step -- 1`): 10 J each, no plan in 10,000 expansions; 20 J each, a plan predicting 795 J in 2,256; rear 20 J, 654 J in 5,525; rear 40 J, 641 J in 3,349
   heuristic_weight: 5.0     # weighted A* (1 = A*)
-  max_expansions: 3000
+  max_expansions: 10000

@@ -1,14 +1,17 @@
 //! Plan (without carrying it out) a climb of one step: `cargo run --release --example plan_step -- 2`
 //! (rises in h_t; `PLAN_DOWN=1` descends them, `PLAN_EXP` sets the search's expansions, 200;
 //! `PLAN_START="fl fr rl rr x z pitch"` plans from the stance with those level tracks' tip x and
-//! that body pose, m and rad, instead of the robot's start).
+//! that body pose, m and rad, instead of the robot's start; four more numbers, 0 or 1, say which
+//! legs stand on the other knee branch; `CRICKET_GYM_CONFIG_DIR` another configs/).
 use cricket_env::locomotion::climb::{stairs_climb_setup, SETTLE_STEPS};
 use cricket_env::locomotion::planner::execute::SearchClimber;
 use cricket_env::locomotion::planner::model::BodyPose;
 use cricket_env::locomotion::planner::search::Goal;
 use cricket_env::physics::terrain::StairsSpec;
 fn main() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
+    // CRICKET_GYM_CONFIG_DIR points the example at another configs/.
+    let dir = std::env::var("CRICKET_GYM_CONFIG_DIR")
+        .unwrap_or(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs").to_string());
     let args: Vec<f64> = std::env::args()
         .skip(1)
         .map(|a| a.parse().unwrap())
@@ -20,7 +23,7 @@ fn main() {
             descending: std::env::var_os("PLAN_DOWN").is_some(),
             ..StairsSpec::default()
         };
-        let (mut sim, mut g) = stairs_climb_setup(std::path::Path::new(dir), stairs).unwrap();
+        let (mut sim, mut g) = stairs_climb_setup(std::path::Path::new(&dir), stairs).unwrap();
         g.planner.max_expansions = exp;
         let q0 = sim.state().q_target;
         for _ in 0..SETTLE_STEPS {
@@ -32,7 +35,11 @@ fn main() {
         let planned = match std::env::var("PLAN_START") {
             Ok(v) => {
                 let a: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
-                assert_eq!(a.len(), 7, "PLAN_START takes 7 numbers, got {v:?}");
+                assert!(
+                    a.len() == 7 || a.len() == 11,
+                    "PLAN_START takes 7 or 11 numbers, got {v:?}"
+                );
+                let flipped = std::array::from_fn(|l| a.get(7 + l).is_some_and(|&f| f != 0.0));
                 let planner = c.planner();
                 let body = BodyPose {
                     x: a[4],
@@ -40,7 +47,7 @@ fn main() {
                     z: a[5],
                     pitch: a[6],
                 };
-                match planner.stance_from([a[0], a[1], a[2], a[3]], [0.0; 4], body) {
+                match planner.stance_from([a[0], a[1], a[2], a[3]], [0.0; 4], flipped, body) {
                     Ok(start) => planner
                         .plan(
                             &start,
@@ -67,10 +74,15 @@ fn main() {
                 );
                 for e in &p.edges {
                     println!(
-                        "  {} E {:.1} J T {:.2} s",
+                        "  {} E {:.1} J T {:.2} s{}",
                         e.motion.describe(),
                         e.energy_j,
-                        e.duration_s
+                        e.duration_s,
+                        if e.to.flipped.contains(&true) {
+                            format!(" (knees on the other branch: {:?})", e.to.flipped)
+                        } else {
+                            String::new()
+                        }
                     );
                 }
             }

@@ -44,6 +44,7 @@ fn posture_stance(p: &Planner, x: f64, press: f64) -> StanceNode {
     p.stance_from(
         [x + 0.47, x + 0.47, x - 0.47, x - 0.47],
         [0.0; 4],
+        [false; 4],
         BodyPose {
             x,
             y: 0.0,
@@ -272,11 +273,12 @@ fn a_climb_without_a_plan_ends_with_its_reason() {
     assert_eq!(rep.plan.expect("plan stats").motions, 0);
 }
 
-#[test]
-fn a_half_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
+/// Plan and climb one step of `rise_ht` through the simulation, checking what every climb
+/// must give; the simulation at the end and its report.
+fn climb_one_step(rise_ht: f64) -> (cricket_env::Simulation, GaitParams) {
     use cricket_env::locomotion::climb::{run_climb, stairs_climb_setup};
     let stairs = StairsSpec {
-        rise_ht: 0.5,
+        rise_ht,
         ..StairsSpec::default()
     };
     let (mut sim, mut g) =
@@ -305,6 +307,77 @@ fn a_half_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
     // Every track on the tread, past its edge.
     let s = sim.state();
     assert!(s.body_pos[0] > sim.terrain().goal_x_m, "{:?}", s.body_pos);
+    (sim, g)
+}
+
+#[test]
+fn a_half_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
+    climb_one_step(0.5);
+}
+
+#[test]
+fn a_one_track_height_step_up_is_planned_and_climbed_through_the_simulation() {
+    climb_one_step(1.0);
+}
+
+#[test]
+fn from_the_rule_based_pre_lift_stance_only_flipped_rear_knees_plan_a_way_up() {
+    let mut g = gait();
+    g.planner.knee_flip_legs = vec![2, 3];
+    let m = model(&g);
+    let t = one_step(1.0);
+    let p = planner(&m, &t, &g);
+    // Front tips on the 1 h_t tread, rear tips on the floor below the riser at x = 1.0.
+    let body = BodyPose {
+        x: 1.15,
+        y: 0.0,
+        z: 0.28,
+        pitch: 0.1,
+    };
+    let goal = Goal {
+        level: 0.1,
+        edge_x: 1.0,
+    };
+    let tips = [1.64, 1.64, 0.70, 0.70];
+    let start = |flipped| p.stance_from(tips, [0.0; 4], flipped, body);
+    let plan = p
+        .plan(&start([false, false, true, true]).expect("stance"), &goal)
+        .expect("a plan with the rear knees on the other branch");
+    assert!(!plan.edges.is_empty());
+    // On the posture's branch the rear shanks fold into the riser: nothing leaves.
+    let e = p
+        .plan(&start([false; 4]).expect("stance"), &goal)
+        .expect_err("no plan on the posture's branch");
+    assert!(e.to_string().contains("could not be left"), "{e}");
+}
+
+#[test]
+fn only_the_configured_legs_flip_their_knees_and_each_flip_crosses_the_branch() {
+    let mut g = gait();
+    g.planner.knee_flip_legs = vec![2, 3];
+    let m = model(&g);
+    let t = one_step(1.0);
+    let stance_at = |p: &Planner| posture_stance(p, 0.3, g.press_m);
+    let p = planner(&m, &t, &g);
+    let edges = p.successors(&stance_at(&p));
+    let flips: Vec<&cricket_env::locomotion::planner::search::Edge> = edges
+        .iter()
+        .filter(|e| e.to.flipped.contains(&true))
+        .collect();
+    assert!(!flips.is_empty(), "no knee flip out of the posture stance");
+    for e in &flips {
+        for l in 0..4 {
+            let crossed = e.to.q[l * 4 + 2] * m.seeds[l][2] < 0.0;
+            assert_eq!(crossed, e.to.flipped[l], "leg {l}: {}", e.motion.describe());
+            assert!(!e.to.flipped[l] || g.planner.knee_flip_legs.contains(&l));
+        }
+    }
+    g.planner.knee_flip_legs.clear();
+    let p = planner(&m, &t, &g);
+    assert!(p
+        .successors(&stance_at(&p))
+        .iter()
+        .all(|e| !e.to.flipped.contains(&true)));
 }
 
 #[test]

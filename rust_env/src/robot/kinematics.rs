@@ -239,6 +239,19 @@ impl LegKinematics {
         tip_pitch: f64,
         seed: &[f64; 4],
     ) -> std::result::Result<[f64; 4], IkMiss> {
+        self.solve_branch(target_body, tip_pitch, seed, None)
+    }
+
+    /// [`LegKinematics::solve`] keeping only the solutions whose knee angle θ3 has the sign
+    /// of `knee` (when given): the knee branch, which the nearest-to-seed choice alone does
+    /// not fix (the nearest solution to a seed on one branch may lie on the other).
+    pub fn solve_branch(
+        &self,
+        target_body: &Vector3<f64>,
+        tip_pitch: f64,
+        seed: &[f64; 4],
+        knee: Option<f64>,
+    ) -> std::result::Result<[f64; 4], IkMiss> {
         if !target_body.iter().all(|v| v.is_finite()) {
             return Err(IkMiss::Invalid(Error::invalid(
                 "target_body",
@@ -334,9 +347,10 @@ impl LegKinematics {
                 .all(|i| q[i] >= self.lower[i] - LIMIT_SLACK && q[i] <= self.upper[i] + LIMIT_SLACK)
         };
         let cost = |q: &[f64; 4]| -> f64 { (0..4).map(|i| (q[i] - seed[i]).powi(2)).sum() };
+        let on_branch = |q: &[f64; 4]| knee.is_none_or(|k| q[2] * k > 0.0);
         let best = candidates
             .iter()
-            .filter(|q| within(q))
+            .filter(|q| within(q) && on_branch(q))
             .min_by(|a, b| cost(a).total_cmp(&cost(b)));
         match best {
             Some(q) => Ok(std::array::from_fn(|i| {

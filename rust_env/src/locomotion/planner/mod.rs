@@ -44,6 +44,9 @@ pub struct PlannerParams {
     pub max_back_step_m: f64,
     /// Tip-down tilts a planted track may take (rad; 0 = level, negative = wrist down).
     pub tilts_rad: Vec<f64>,
+    /// Legs whose swings may flip the knee to the other branch, in the air (indices 0-3:
+    /// fl, fr, rl, rr).
+    pub knee_flip_legs: Vec<usize>,
     /// How far a swinging track lifts above the highest terrain under its path (m).
     pub clearance_m: f64,
     /// Minimum static stability margin of every stance and lift (m).
@@ -76,6 +79,9 @@ pub struct PlannerParams {
     pub min_normal_n: f64,
     /// Energy-time trade: cost = energy (J) + this × duration (s).
     pub time_weight_j_per_s: f64,
+    /// The heuristic's energy of the swing each track off the goal level still needs (J;
+    /// fl, fr, rl, rr).
+    pub heuristic_step_j: [f64; 4],
     /// Weighted A*'s heuristic weight (1 = A*).
     pub heuristic_weight: f64,
     /// Expansions before the search gives up.
@@ -96,6 +102,7 @@ impl Default for PlannerParams {
             max_step_m: 0.45,
             max_back_step_m: 0.2,
             tilts_rad: vec![0.0, 0.3, 0.6, 0.9, 1.2, -0.3],
+            knee_flip_legs: Vec::new(),
             clearance_m: 0.05,
             min_margin_m: 0.02,
             lift_margin_m: 0.03,
@@ -112,6 +119,7 @@ impl Default for PlannerParams {
             rolls_m: vec![0.05, 0.1, 0.2, 0.4],
             min_normal_n: 2.0,
             time_weight_j_per_s: 0.0,
+            heuristic_step_j: [10.0, 10.0, 40.0, 40.0],
             heuristic_weight: 5.0,
             max_expansions: 3000,
             replan_track_m: 0.05,
@@ -180,6 +188,24 @@ impl PlannerParams {
                 source,
                 "planner.max_expansions",
                 "must be at least 1, got 0",
+            ));
+        }
+        if let Some(l) = self.knee_flip_legs.iter().find(|&&l| l > 3) {
+            return Err(crate::error::Error::config(
+                source,
+                "planner.knee_flip_legs",
+                format!("leg indices are 0-3 (fl, fr, rl, rr), got {l}"),
+            ));
+        }
+        if let Some(v) = self
+            .heuristic_step_j
+            .iter()
+            .find(|v| !(v.is_finite() && (0.0..=1000.0).contains(*v)))
+        {
+            return Err(crate::error::Error::config(
+                source,
+                "planner.heuristic_step_j",
+                format!("each of the four (fl, fr, rl, rr) must be in [0, 1000] J, got {v}"),
             ));
         }
         for (name, list) in [

@@ -362,14 +362,16 @@ impl PlanModel {
     }
 
     /// Joint angles putting `leg`'s track where `tip` and `wrist` say (world), for a body at
-    /// `pose`, on the seed's branch: `None` if out of reach, outside the joint limits, nearly
-    /// straight at the knee, on another branch, or yawed beyond [`MAX_YAW_RAD`].
+    /// `pose`, on the seed's knee branch or (`flipped`) the other one: `None` if out of
+    /// reach, outside the joint limits, nearly straight at the knee, or yawed beyond
+    /// [`MAX_YAW_RAD`].
     pub fn leg_ik(
         &self,
         leg: usize,
         pose: &BodyPose,
         tip: &Vector3<f64>,
         wrist: &Vector3<f64>,
+        flipped: bool,
     ) -> Option<[f64; 4]> {
         let iso = pose.iso();
         let k = &self.legs[leg];
@@ -378,9 +380,14 @@ impl PlanModel {
         let d0 = k.base.rotation.inverse() * dir_b;
         let sign = if d0.x >= 0.0 { 1.0 } else { -1.0 };
         let phi = d0.z.atan2(sign * (d0.x * d0.x + d0.y * d0.y).sqrt());
-        let seed = &self.seeds[leg];
-        let q = k.solve(&tip_b, phi, seed).ok()?;
-        if q[2].abs() < MIN_KNEE_RAD || q[2] * seed[2] < 0.0 || q[0].abs() > MAX_YAW_RAD {
+        let s = &self.seeds[leg];
+        let (seed, knee) = if flipped {
+            ([s[0], s[1], -s[2], s[3]], -s[2].signum())
+        } else {
+            (*s, s[2].signum())
+        };
+        let q = k.solve_branch(&tip_b, phi, &seed, Some(knee)).ok()?;
+        if q[2].abs() < MIN_KNEE_RAD || q[0].abs() > MAX_YAW_RAD {
             return None;
         }
         let wrist_b = k.frames(&q)[3].translation.vector;

@@ -61,12 +61,18 @@ struct LiftPose {
 }
 
 /// A swing's joint targets ([`Planner::swing`]), whether the track may touch the terrain
-/// on the way to each, and the highest tip lift (m).
+/// on the way to each, the index of the waypoint that flips the knee (if the swing changes
+/// branch), and the highest tip lift (m).
 struct Swing {
     waypoints: Vec<[f64; N_JOINTS]>,
     touching: Vec<bool>,
+    flip_at: Option<usize>,
     lift: f64,
 }
+
+/// Samples of the joint path into a knee flip (the leg sweeps through its stretched pose
+/// there, so the path between the two waypoints is checked densely).
+const FLIP_SAMPLES: usize = 12;
 
 /// A stance of the plan: the four placements, the body pose, the joint angles and the heat
 /// rate of holding it (W).
@@ -80,13 +86,15 @@ pub struct StanceNode {
     pub q: [f64; N_JOINTS],
     /// Least-heat holding rate (W).
     pub heat_w: f64,
+    /// Which legs stand on the other knee branch than the climbing posture's.
+    pub flipped: [bool; 4],
 }
 
-/// A stance's identity in the graph: each track's tip x (cm) and tilt index, the body pose
-/// on a centimetre / 0.01 rad grid.
+/// A stance's identity in the graph: each track's tip x (cm), tilt index and knee branch,
+/// the body pose on a centimetre / 0.01 rad grid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Key {
-    place: [(i32, i8); 4],
+    place: [(i32, i8, bool); 4],
     body: [i32; 4],
 }
 
@@ -205,8 +213,6 @@ pub struct Goal {
     pub edge_x: f64,
 }
 
-/// The heuristic's energy of one swing (J; a measured step costs 15-40 J).
-const HEURISTIC_STEP_J: f64 = 10.0;
 /// The heuristic's energy per metre a track's contacts still travel (J/m).
 const HEURISTIC_J_PER_M: f64 = 25.0;
 
@@ -295,6 +301,7 @@ impl<'t> Planner<'t> {
                 (
                     round(n.place[l].tip.x, KEY_TRACK_M),
                     self.tilt_index(n.place[l].tilt),
+                    n.flipped[l],
                 )
             }),
             body: [
@@ -322,12 +329,14 @@ impl<'t> Planner<'t> {
         )
     }
 
-    /// A stance from measured track tips, tilts and a body pose: each track snapped to the
-    /// nearest placement (within 3 cm along x), the joint angles by inverse kinematics.
+    /// A stance from measured track tips, tilts, knee branches and a body pose: each track
+    /// snapped to the nearest placement (within 3 cm along x), the joint angles by inverse
+    /// kinematics on the given branches.
     pub fn stance_from(
         &self,
         tips_x: [f64; 4],
         tilts: [f64; 4],
+        flipped: [bool; 4],
         body: BodyPose,
     ) -> Result<StanceNode, String> {
         let mut place: Vec<Placement> = Vec::with_capacity(4);
@@ -357,7 +366,7 @@ impl<'t> Planner<'t> {
         for leg in 0..4 {
             let ql = self
                 .model
-                .leg_ik(leg, &body, &place[leg].tip, &place[leg].wrist)
+                .leg_ik(leg, &body, &place[leg].tip, &place[leg].wrist, flipped[leg])
                 .ok_or_else(|| {
                     format!(
                         "leg {} cannot reach its track at x = {:.3} from the body at \
@@ -377,6 +386,7 @@ impl<'t> Planner<'t> {
             body,
             q,
             heat_w,
+            flipped,
         })
     }
 
@@ -388,17 +398,18 @@ impl<'t> Planner<'t> {
     }
 
     /// Estimate of the energy still needed (J): each track not yet on the goal level needs
-    /// a swing (`HEURISTIC_STEP_J`), and each track's contacts must still travel to the far
+    /// a swing (`heuristic_step_j`, per leg), and each track's contacts must still travel to the far
     /// side of the goal edge (`HEURISTIC_J_PER_M`). Not a lower bound: weighted A* trades
     /// optimality for speed anyway, and the weight is in `heuristic_weight`.
     fn heuristic(&self, n: &StanceNode, goal: &Goal) -> f64 {
         n.place
             .iter()
-            .map(|p| {
+            .zip(self.params.heuristic_step_j)
+            .map(|(p, step_j)| {
                 let off = (p.level - goal.level).abs() >= 2.0 * LEVEL_TOL_M;
                 let x = p.contacts.iter().map(|c| c.x).fold(f64::INFINITY, f64::min);
                 let dist = (goal.edge_x + 0.01 - x).max(0.0);
-                f64::from(u8::from(off)) * HEURISTIC_STEP_J + dist * HEURISTIC_J_PER_M
+                f64::from(u8::from(off)) * step_j + dist * HEURISTIC_J_PER_M
             })
             .sum()
     }
@@ -416,12 +427,17 @@ impl<'t> Planner<'t> {
         (mx, mz, slope)
     }
 
-    fn all_ik(&self, body: &BodyPose, place: &[&Placement; 4]) -> Option<[f64; N_JOINTS]> {
+    fn all_ik(
+        &self,
+        body: &BodyPose,
+        place: &[&Placement; 4],
+        flipped: [bool; 4],
+    ) -> Option<[f64; N_JOINTS]> {
         let mut q = [0.0; N_JOINTS];
         for leg in 0..4 {
-            let ql = self
-                .model
-                .leg_ik(leg, body, &place[leg].tip, &place[leg].wrist)?;
+            let ql =
+                self.model
+                    .leg_ik(leg, body, &place[leg].tip, &place[leg].wrist, flipped[leg])?;
             q[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
         }
         Some(q)
@@ -465,8 +481,60 @@ impl<'t> Planner<'t> {
     /// its joint targets (the track's path in Cartesian space, lift, over the terrain, above
     /// the placement, down, solved by inverse kinematics every `SWING_STEP_M` of tip travel so
     /// that the joint path follows it) and the highest tip lift (m), or the check that
-    /// failed. Its clearance is checked by [`Planner::swing_path`], last (it is the costliest
-    /// check), on the [`JointPath`] that execution follows, sampled along its time.
+    /// failed. A swing from one knee branch to the other (`flips`) flips the knee at the top
+    /// of the lift, in the air. Its clearance is checked by [`Planner::swing_path`], last
+    /// (it is the costliest check), on the [`JointPath`] that execution follows, sampled
+    /// along its time.
+    /// Whether waypoint `i` of a swing is reached through a knee flip (the two joint paths
+    /// into and out of the stretched pose, see [`Planner::knee_flip`]).
+    fn in_flip(flip_at: Option<usize>, i: usize) -> bool {
+        flip_at.is_some_and(|f| i == f || i == f + 1)
+    }
+
+    /// The stretched pose (knee straight, θ3 = 0) through which `leg` crosses from the knee
+    /// branch of `from` to that of `to` in the air, the track keeping its pitch: the first
+    /// of a few hip angles around the two branches' mean (nearest it first) whose joint paths
+    /// in and out, sampled densely, keep the leg clear of the terrain. Between two
+    /// solutions of the same tip the direct joint path swings the straightened leg out past
+    /// the tip, into the ground under it; through a stretched pose turned up, it does not.
+    fn knee_flip(
+        &self,
+        body: &BodyPose,
+        q: &[f64; N_JOINTS],
+        leg: usize,
+        from: &[f64; 4],
+        to: &[f64; 4],
+    ) -> Option<[f64; 4]> {
+        let kin = &self.model.legs[leg];
+        let pitch = from[1] + from[2] + from[3];
+        let mid = 0.5 * (from[1] + to[1]);
+        let iso = body.iso();
+        let c_air = self.clearances(AIR_CLEARANCE_M);
+        let mut full = *q;
+        let mut clear_path = |a: &[f64; 4], b: &[f64; 4]| {
+            (1..=FLIP_SAMPLES).all(|k| {
+                let f = k as f64 / FLIP_SAMPLES as f64;
+                let qs: [f64; 4] = std::array::from_fn(|j| a[j] + f * (b[j] - a[j]));
+                full[leg * 4..leg * 4 + 4].copy_from_slice(&qs);
+                self.model
+                    .leg_collision(self.terrain, &iso, &full, leg, false, &c_air)
+                    .is_none()
+            })
+        };
+        for d in [0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2] {
+            let th2 = mid + d;
+            let st = [from[0], th2, 0.0, pitch - th2];
+            if (0..4).any(|j| st[j] < kin.lower[j] || st[j] > kin.upper[j]) {
+                continue;
+            }
+            if clear_path(from, &st) && clear_path(&st, to) {
+                return Some(st);
+            }
+        }
+        None
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn swing(
         &self,
         body: &BodyPose,
@@ -474,6 +542,8 @@ impl<'t> Planner<'t> {
         leg: usize,
         a: &Placement,
         b: &Placement,
+        flipped: bool,
+        flips: bool,
     ) -> Result<Swing, &'static str> {
         let c = self.params.clearance_m;
         let r = self.model.track_r;
@@ -502,8 +572,25 @@ impl<'t> Planner<'t> {
         // reaching the new one (the last).
         let mut out = Vec::new();
         let mut touching = Vec::new();
+        let mut flip_at = None;
         let last_seg = ends.len() - 2;
         for (k, w) in ends.windows(2).enumerate() {
+            // The branch of this part of the path: the new one after the top of the lift.
+            let on = flipped ^ (flips && k >= 2);
+            if flips && k == 2 {
+                let old = leg_q(out.last().unwrap_or(q), leg);
+                let ql = self
+                    .model
+                    .leg_ik(leg, body, &w[0].0, &w[0].1, on)
+                    .ok_or("swing reach")?;
+                let stretched = self
+                    .knee_flip(body, q, leg, &old, &ql)
+                    .ok_or("knee flip clearance")?;
+                flip_at = Some(out.len());
+                out.push(Self::with_leg(q, leg, &stretched));
+                out.push(Self::with_leg(q, leg, &ql));
+                touching.extend([false, false]);
+            }
             let n = ((w[1].0 - w[0].0).norm() / SWING_STEP_M).ceil().max(1.0) as usize;
             for i in 1..=n {
                 let f = i as f64 / n as f64;
@@ -511,7 +598,7 @@ impl<'t> Planner<'t> {
                 let wrist = w[0].1 + (w[1].1 - w[0].1) * f;
                 let ql = self
                     .model
-                    .leg_ik(leg, body, &tip, &wrist)
+                    .leg_ik(leg, body, &tip, &wrist, on)
                     .ok_or("swing reach")?;
                 out.push(Self::with_leg(q, leg, &ql));
                 touching.push(k == 0 || k == last_seg);
@@ -527,13 +614,23 @@ impl<'t> Planner<'t> {
         for (i, w) in out.iter().enumerate() {
             let ql = leg_q(w, leg);
             let c = if touching[i] { &c_touch } else { &c_air };
-            let mid: [f64; 4] = std::array::from_fn(|j| 0.5 * (prev[j] + ql[j]));
-            let ends: &[[f64; 4]] = if i + 1 == out.len() {
-                &[mid]
+            // The joint-space points before this waypoint: its midpoint, or many through a
+            // knee flip; and the waypoint itself, except the placement.
+            let n = if Self::in_flip(flip_at, i) {
+                FLIP_SAMPLES
             } else {
-                &[mid, ql]
+                2
             };
-            for qs in ends {
+            let mut ends: Vec<[f64; 4]> = (1..n)
+                .map(|k| {
+                    let f = k as f64 / n as f64;
+                    std::array::from_fn(|j| prev[j] + f * (ql[j] - prev[j]))
+                })
+                .collect();
+            if i + 1 < out.len() {
+                ends.push(ql);
+            }
+            for qs in &ends {
                 full[leg * 4..leg * 4 + 4].copy_from_slice(qs);
                 if self
                     .model
@@ -548,6 +645,7 @@ impl<'t> Planner<'t> {
         Ok(Swing {
             waypoints: out,
             touching,
+            flip_at,
             lift: lift_a.max(over_b),
         })
     }
@@ -573,13 +671,18 @@ impl<'t> Planner<'t> {
         let mut ql = [0.0; 4];
         for (seg, traj) in path.segments.iter().enumerate() {
             let dur = traj.duration_s();
-            // The track's last waypoint is its placement: no check there (it rests on it).
-            let samples: &[f64] = if seg + 1 == path.segments.len() {
-                &[0.5]
+            // The track's last waypoint is its placement: no check there (it rests on it). A
+            // knee flip is sampled densely.
+            let n = if Self::in_flip(swing.flip_at, seg) {
+                FLIP_SAMPLES
             } else {
-                &[0.5, 1.0]
+                2
             };
-            for &f in samples {
+            let mut samples: Vec<f64> = (1..n).map(|k| k as f64 / n as f64).collect();
+            if seg + 1 < path.segments.len() {
+                samples.push(1.0);
+            }
+            for &f in &samples {
                 traj.positions_at(f * dur, &mut ql);
                 full[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
                 let c = if touching[seg] { &c_touch } else { &c_air };
@@ -645,7 +748,7 @@ impl<'t> Planner<'t> {
                         z: z_line + dz,
                         pitch: pitch0 + dp,
                     };
-                    let Some(q_shift) = self.all_ik(&body, &before) else {
+                    let Some(q_shift) = self.all_ik(&body, &before, n.flipped) else {
                         continue;
                     };
                     if PlanModel::margin(&self.model.com(&body, &q_shift), &three) < need {
@@ -688,13 +791,14 @@ impl<'t> Planner<'t> {
         Ok(out)
     }
 
-    /// The step of `leg` from stance `n` to placement `to`, from the first of `poses` that
-    /// lets it land: the edge.
+    /// The step of `leg` from stance `n` to placement `to` (landing on the other knee branch
+    /// if `flip`), from the first of `poses` that lets it land: the edge.
     fn step(
         &self,
         n: &StanceNode,
         leg: usize,
         to: &Placement,
+        flip: bool,
         poses: &[LiftPose],
     ) -> Result<Edge, &'static str> {
         let p = &self.params;
@@ -705,9 +809,14 @@ impl<'t> Planner<'t> {
         after[leg] = to;
         let com0 = self.model.com(&n.body, &n.q);
         let mut first_fail = "reach";
+        let mut flipped = n.flipped;
+        flipped[leg] ^= flip;
         for lp in poses {
             let body = lp.body;
-            let Some(ql) = self.model.leg_ik(leg, &body, &to.tip, &to.wrist) else {
+            let Some(ql) = self
+                .model
+                .leg_ik(leg, &body, &to.tip, &to.wrist, flipped[leg])
+            else {
                 continue;
             };
             let q_land = Self::with_leg(&lp.q_shift, leg, &ql);
@@ -719,7 +828,15 @@ impl<'t> Planner<'t> {
                 first_fail = "clearance";
                 continue;
             }
-            let sw = match self.swing(&body, &lp.q_shift, leg, &n.place[leg], to) {
+            let sw = match self.swing(
+                &body,
+                &lp.q_shift,
+                leg,
+                &n.place[leg],
+                to,
+                n.flipped[leg],
+                flip,
+            ) {
                 Ok(s) => s,
                 Err(e) => {
                     first_fail = e;
@@ -783,6 +900,7 @@ impl<'t> Planner<'t> {
                 body,
                 q: q_land,
                 heat_w: h4b,
+                flipped,
             };
             return Ok(Edge {
                 motion: Motion::Step {
@@ -809,8 +927,9 @@ impl<'t> Planner<'t> {
             return None;
         }
         let mid = self.place(leg, a.tip.x + 0.5 * dx, 0.0)?;
-        let qm = self.model.leg_ik(leg, &n.body, &mid.tip, &mid.wrist)?;
-        let ql = self.model.leg_ik(leg, &n.body, &b.tip, &b.wrist)?;
+        let f = n.flipped[leg];
+        let qm = self.model.leg_ik(leg, &n.body, &mid.tip, &mid.wrist, f)?;
+        let ql = self.model.leg_ik(leg, &n.body, &b.tip, &b.wrist, f)?;
         let end = Self::with_leg(&n.q, leg, &ql);
         if !self.clear(&n.body, &Self::with_leg(&n.q, leg, &qm), [true; 4])
             || !self.clear(&n.body, &end, [true; 4])
@@ -844,6 +963,7 @@ impl<'t> Planner<'t> {
                 body: n.body,
                 q: end,
                 heat_w: h,
+                flipped: n.flipped,
             },
         })
     }
@@ -894,6 +1014,7 @@ impl<'t> Planner<'t> {
                 body,
                 q: n.q,
                 heat_w: h,
+                flipped: n.flipped,
             },
         })
     }
@@ -924,6 +1045,7 @@ impl<'t> Planner<'t> {
                 eprintln!("    {} lifts from {} poses", LEG_NAMES[leg], poses.len());
             }
             let x0 = n.place[leg].tip.x;
+            let flips = p.knee_flip_legs.contains(&leg);
             let k_lo = -((p.max_back_step_m / p.lattice_m).floor() as i32);
             let k_hi = (p.max_step_m / p.lattice_m).floor() as i32;
             // Forward steps farthest first, back steps farthest back first; kept: the first
@@ -945,34 +1067,59 @@ impl<'t> Planner<'t> {
                     {
                         continue;
                     }
-                    // The first tilt (in the configured order) that rests there and steps;
-                    // at most two tried.
-                    let mut tried = 0;
-                    for &tilt in &p.tilts_rad {
-                        let Some(to) = self.place(leg, x, tilt) else {
-                            continue;
-                        };
-                        tried += 1;
-                        match self.step(n, leg, &to, &poses) {
-                            Ok(e) => {
-                                out.push(e);
-                                kept.push(x);
-                                break;
-                            }
-                            Err(why) if self.debug => eprintln!(
-                                "    {} to x {:.2} tilt {tilt:.1} (level {:.2}): {why}",
-                                LEG_NAMES[leg], x, to.level
-                            ),
-                            Err(_) => {}
-                        }
-                        if tried >= 2 {
-                            break;
-                        }
+                    if self.steps_to(n, leg, x, &poses, false, &mut out) {
+                        kept.push(x);
+                    }
+                    if flips {
+                        self.steps_to(n, leg, x, &poses, true, &mut out);
                     }
                 }
             }
+            // A knee flip in place: the track lifted and put back on the other branch.
+            if flips {
+                self.steps_to(n, leg, x0, &poses, true, &mut out);
+            }
         }
         out
+    }
+
+    /// The step of `leg` out of `n` to a placement at tip x `x` (on the other knee branch if
+    /// `flip`), pushed onto `out`: the first tilt (in the configured order) that rests there
+    /// and steps, at most two tried. Whether one was found.
+    fn steps_to(
+        &self,
+        n: &StanceNode,
+        leg: usize,
+        x: f64,
+        poses: &[LiftPose],
+        flip: bool,
+        out: &mut Vec<Edge>,
+    ) -> bool {
+        let mut tried = 0;
+        for &tilt in &self.params.tilts_rad {
+            let Some(to) = self.place(leg, x, tilt) else {
+                continue;
+            };
+            tried += 1;
+            match self.step(n, leg, &to, flip, poses) {
+                Ok(e) => {
+                    out.push(e);
+                    return true;
+                }
+                Err(why) if self.debug => eprintln!(
+                    "    {} to x {:.2} tilt {tilt:.1} (level {:.2}){}: {why}",
+                    LEG_NAMES[leg],
+                    x,
+                    to.level,
+                    if flip { " flipping its knee" } else { "" }
+                ),
+                Err(_) => {}
+            }
+            if tried >= 2 {
+                break;
+            }
+        }
+        false
     }
 
     /// Search for the plan of least cost from `start` to `goal`.
@@ -1067,13 +1214,18 @@ impl<'t> Planner<'t> {
         })
     }
 
-    /// A stance in words: each track's tip x, level and tilt, the body pose.
+    /// A stance in words: each track's tip x, level and tilt (and a knee on the other
+    /// branch), the body pose.
     pub fn describe(&self, n: &StanceNode) -> String {
         let tracks: Vec<String> = (0..4)
             .map(|l| {
                 format!(
-                    "{} x {:.2} on {:.2} tilt {:.1}",
-                    LEG_NAMES[l], n.place[l].tip.x, n.place[l].level, n.place[l].tilt
+                    "{} x {:.2} on {:.2} tilt {:.1}{}",
+                    LEG_NAMES[l],
+                    n.place[l].tip.x,
+                    n.place[l].level,
+                    n.place[l].tilt,
+                    if n.flipped[l] { " knee flipped" } else { "" }
                 )
             })
             .collect();
