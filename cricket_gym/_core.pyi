@@ -240,6 +240,7 @@ def run_climb(
     max_cycles: int = 40,
     descending: bool = False,
     randomize: bool = False,
+    planner: Literal["rules", "search"] | None = None,
 ) -> _ClimbResult:
     """Run the scripted climbing gait (Section III, Fig. 4) on a staircase and report it.
 
@@ -252,9 +253,10 @@ def run_climb(
 
     A climb that stops short is not an exception: ``success`` is False and ``failure`` says
     why. A bad argument (non-finite or non-positive ``rise_ht``/``tread_m``, ``n_steps`` < 1,
-    ``max_cycles`` outside [0, 10000]) raises :class:`InvalidInputError`, a missing
-    ``config_dir`` or bad config file :class:`ConfigError`; both are ``ValueError``
-    subclasses whose message names the argument or field.
+    ``max_cycles`` outside [0, 10000], ``planner`` not ``"rules"``, ``"search"`` or None)
+    raises :class:`InvalidInputError`, a missing ``config_dir`` or bad config file
+    :class:`ConfigError`; both are ``ValueError`` subclasses whose message names the argument
+    or field.
 
     Energies (``energy_j`` = ``energy_mech_j`` + ``energy_heat_j``, J), ``distance_m`` (the
     body's path length) and ``energy_per_m`` (eq. 8, J/m; NaN without motion) are the energy
@@ -269,9 +271,11 @@ def run_climb(
     failure whose ``failure`` names the climber and its reason. ``randomize``: the robot's
     ``mass_scale``, ``friction_scale`` and ``motor_scale`` are those ``CricketStairs-v0`` with
     ``domain_randomization`` draws at a reset with ``seed`` (``configs/env/``'s ``randomize``
-    ranges); without it they are 1. ``planner`` is ``"search"`` when ``gait/climb.yaml``'s
-    ``planner.enabled`` is set, with its ``predicted_energy_j`` (J), ``planning_s`` (wall s),
-    ``plans`` and ``expansions``; the rule-based climber (``"rules"``) has them None.
+    ranges); without it they are 1. ``planner`` chooses the climber: ``"rules"`` the
+    rule-based one, ``"search"`` the search-based planner, None what ``gait/climb.yaml``'s
+    ``planner.enabled`` says. The result's ``planner`` names the climber that ran; the search
+    planner reports its ``predicted_energy_j`` (J), ``planning_s`` (wall s), ``plans`` and
+    ``expansions``, the rule-based climber (``"rules"``) has them None.
     """
 
 def mode_switch_defaults() -> dict[str, float]:

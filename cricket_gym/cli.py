@@ -100,7 +100,9 @@ def _add_climb(sub: Any) -> None:
             f"Walking at obstacle height 0 is run on a {LOWEST_WALK_HT:g} h_t step (the gait "
             "needs a step to climb). --down descends the steps instead; --robots N --seed S "
             "climbs each rise with N domain-randomised robots, drawn from reset seeds S, S+1, "
-            "..., S+N-1 as CricketStairs-v0 with domain_randomization draws them. A building "
+            "..., S+N-1 as CricketStairs-v0 with domain_randomization draws them. --planner "
+            "rules|search chooses the climber (default: configs/gait/climb.yaml's "
+            "planner.enabled). A building "
             "flight: --rise 1.7 --tread 0.28 --steps 8. Progress goes to stderr (a bar when "
             "tqdm is installed and stderr is a terminal, else a counted line per run)."
         ),
@@ -142,6 +144,15 @@ def _add_climb(sub: Any) -> None:
         help="descend the same steps: the robot starts on the top level, the goal is the "
         "floor past the last edge (neither climber descends: each such climb is reported "
         "as a failure, with the climber's reason)",
+    )
+    p.add_argument(
+        "--planner",
+        choices=("rules", "search"),
+        default=None,
+        help="the climber: rules (the rule-based gait) or search (the search-based planner); "
+        "the sweep's single-step walks use it too, so that rolling is compared against the "
+        "chosen gait (default: configs/gait/climb.yaml's planner.enabled; not 'search' with "
+        "--record)",
     )
     p.add_argument(
         "--robots",
@@ -233,6 +244,11 @@ def _climb(args: argparse.Namespace) -> int:
             "--record records an upward climb (CricketStairs-v0 has no descent); "
             "drop --record or --down"
         )
+    if args.record is not None and args.planner == "search":
+        raise CricketGymError(
+            "--record records the rule-based gait (CricketStairs-v0 runs it, not the search "
+            "planner); drop --record or --planner search"
+        )
     out = args.out if args.out is not None else _run_folder("climb")
     res = results.run_all(
         rises,
@@ -243,6 +259,7 @@ def _climb(args: argparse.Namespace) -> int:
         seeds=seeds,
         descending=args.down,
         progress_bar=not args.no_progress,
+        planner=args.planner,
     )
     files = results.write_all(out, res)
     for f in files:

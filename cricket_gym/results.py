@@ -66,6 +66,8 @@ class Job:
     """A climb's domain-randomised robot, drawn from this reset seed; None: the nominal robot."""
     descending: bool = False
     """A climb down the steps (the robot starts on the top level)."""
+    planner: str | None = None
+    """A climb's climber: "rules", "search", or None for ``gait/climb.yaml``'s choice."""
 
     def label(self) -> str:
         """How the progress lines name the run: ``climb 1 h_t down, seed 3``."""
@@ -131,7 +133,7 @@ def _errored(job: Job, err: Exception) -> dict[str, Any]:
             "mass_scale": nan,
             "friction_scale": nan,
             "motor_scale": nan,
-            "planner": None,
+            "planner": job.planner,
             "predicted_energy_j": None,
             "planning_s": None,
             "plans": None,
@@ -193,12 +195,14 @@ def climb_jobs(
     n_steps: int = 1,
     seeds: Sequence[int] | None = None,
     descending: bool = False,
+    planner: str | None = None,
 ) -> list[Job]:
     """The requested climbs, rise by rise and, within a rise, seed by seed (`seeds` None:
-    the nominal robot once per rise)."""
+    the nominal robot once per rise), each by the climber `planner` names ("rules",
+    "search"; None: ``gait/climb.yaml``'s)."""
     robots: list[int | None] = [None] if seeds is None else [int(s) for s in seeds]
     return [
-        Job("climb", float(r), tread_m, n_steps, seed, descending)
+        Job("climb", float(r), tread_m, n_steps, seed, descending, planner)
         for r in rises_ht
         for seed in robots
     ]
@@ -216,17 +220,21 @@ def run_all(
     seeds: Sequence[int] | None = None,
     descending: bool = False,
     progress_bar: bool = True,
+    planner: str | None = None,
 ) -> Results:
     """Run the climbs and the sweep's rolls and single-step walks, `jobs` at a time.
 
     Each rise is climbed once by the nominal robot, or (`seeds`) once by each domain-randomised
     robot drawn from a seed (see :func:`robot_seeds`); `descending` climbs down the steps
-    instead. The sweep always runs the nominal robot upward. Progress goes to `log` (stderr),
-    with a bar (:class:`Progress`) unless `progress_bar` is False."""
-    requested = climb_jobs(rises_ht, tread_m, n_steps, seeds, descending)
+    instead. `planner` chooses the climber ("rules", "search"; None: ``gait/climb.yaml``'s)
+    of the climbs and of the sweep's walks alike, so that the sweep compares rolling with the
+    chosen gait. The sweep always runs the nominal robot upward. Progress goes to `log`
+    (stderr), with a bar (:class:`Progress`) unless `progress_bar` is False."""
+    requested = climb_jobs(rises_ht, tread_m, n_steps, seeds, descending, planner)
+    walks = [Job("climb", walk_rise(float(h)), planner=planner) for h in sweep_ht]
     wanted: list[Job] = list(requested)
     wanted += [Job("roll", float(h)) for h in sweep_ht]
-    wanted += [Job("climb", walk_rise(float(h))) for h in sweep_ht]
+    wanted += walks
     unique = list(dict.fromkeys(wanted))
     done: dict[Job, Any] = {}
 
@@ -242,6 +250,7 @@ def run_all(
                     seed=job.seed if job.seed is not None else 0,
                     descending=job.descending,
                     randomize=job.seed is not None,
+                    planner=job.planner,
                     config_dir=config_dir,
                 )
             else:
@@ -285,7 +294,7 @@ def run_all(
         climbs=[done[job] for job in requested],
         sweep_ht=[float(h) for h in sweep_ht],
         rolls=[done[Job("roll", float(h))] for h in sweep_ht],
-        walks=[done[Job("climb", walk_rise(float(h)))] for h in sweep_ht],
+        walks=[done[job] for job in walks],
     )
 
 
@@ -627,6 +636,20 @@ ROLL_VS_WALK_FIELDS = [
 ]
 
 
+CLIMBER_NAMES: dict[str, str] = {
+    "rules": "the rule-based climber",
+    "search": "the search-based planner",
+}
+"""How the tables name each value of a climb's ``planner``."""
+
+
+def _walked_by(walks: Sequence[_ClimbResult]) -> str:
+    """``; walked by the rule-based climber`` (the climbers the sweep's walks ran), or ``""``
+    when none of them reports one."""
+    names = [CLIMBER_NAMES[p] for p in dict.fromkeys(w["planner"] for w in walks) if p]
+    return f"; walked by {' and '.join(names)}" if names else ""
+
+
 def roll_vs_walk_markdown(res: Results) -> str:
     """The rolling-versus-walking comparison as a Markdown section."""
     cross = walking_cheaper_from(res)
@@ -637,8 +660,8 @@ def roll_vs_walk_markdown(res: Results) -> str:
             "Energy per metre of path (eq. 8) of rolling into one step of each height at 0.2 m/s "
             "(`run_roll`, flat ground at 0 h_t) and of climbing it with the scripted gait "
             f"(`run_climb`; at 0 h_t on a {LOWEST_WALK_HT:g} h_t step, the lowest the gait is "
-            "run on). A stalled or failed roll and a failed climb count as infinitely expensive "
-            "(column `effective`)."
+            f"run on{_walked_by(res.walks)}). A stalled or failed roll and a failed climb count "
+            "as infinitely expensive (column `effective`)."
         ),
         "",
         (

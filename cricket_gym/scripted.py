@@ -8,7 +8,7 @@ See those functions for what the returned dicts hold.
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from . import CONFIG_DIR, _core
 
@@ -32,12 +32,16 @@ def run_climb(
     *,
     descending: bool = False,
     randomize: bool = False,
+    planner: Literal["rules", "search"] | None = None,
 ) -> _ClimbResult:
     """Climb ``n_steps`` steps of rise ``rise_ht`` h_t and depth ``tread_m`` m with the
     scripted gait (:func:`cricket_gym._core.run_climb`); a failed climb returns
     ``success=False`` with its ``failure`` reason. ``descending`` climbs down the same steps
     (the robot starts on the top level); ``randomize`` draws the robot from ``seed`` as
-    ``CricketStairs-v0`` with domain randomisation does."""
+    ``CricketStairs-v0`` with domain randomisation does. ``planner`` chooses the climber:
+    ``"rules"`` the rule-based one, ``"search"`` the search-based planner, None (default)
+    ``gait/climb.yaml``'s ``planner.enabled``; anything else raises
+    :class:`~cricket_gym.InvalidInputError`."""
     return _core.run_climb(
         _config_dir(config_dir),
         rise_ht,
@@ -47,6 +51,7 @@ def run_climb(
         max_cycles,
         descending=descending,
         randomize=randomize,
+        planner=planner,
     )
 
 

@@ -186,6 +186,7 @@ def test_a_stalled_roll_is_a_failure_not_an_exception() -> None:
         (_core.run_climb, {"rise_ht": 1.0, "tread_m": 0.0}, "tread_m"),
         (_core.run_climb, {"rise_ht": 1.0, "max_cycles": -1}, "max_cycles"),
         (_core.run_climb, {"rise_ht": 1.0, "seed": -1}, "seed"),
+        (_core.run_climb, {"rise_ht": 1.0, "planner": "nope"}, "planner"),
         (_core.run_roll, {"rise_ht": 0.0, "seed": -3}, "seed"),
         (_core.run_roll, {"rise_ht": -0.5}, "rise_ht"),
         (_core.run_roll, {"rise_ht": math.inf}, "rise_ht"),
@@ -393,10 +394,26 @@ def test_a_descent_is_a_failure_naming_the_climber_and_its_reason() -> None:
     assert up["direction"] == "up" and "descent" not in (up["failure"] or "")
 
 
-def test_planner_figures_when_the_search_planner_climbs(tmp_path: Path) -> None:
-    """With ``planner.enabled`` the result carries the search planner's prediction and
-    planning time; a search that finds no plan (here: a descent, with a small search budget
-    to fail fast) predicts nothing but still reports the time it searched."""
+def test_planner_figures_when_the_search_planner_climbs() -> None:
+    """``planner="search"`` climbs with the search planner whatever ``gait/climb.yaml``
+    says (its ``planner.enabled`` is off): the result carries the planner's prediction and
+    planning time."""
+    r = scripted.run_climb(0.5, planner="search")
+    assert r["planner"] == "search"
+    assert r["plans"] >= 1 and r["expansions"] >= 1, r["failure"]
+    assert r["predicted_energy_j"] is not None and r["predicted_energy_j"] > 0.0
+    assert r["planning_s"] is not None and r["planning_s"] > 0.0
+    rules = scripted.run_climb(0.5, planner="rules", max_cycles=1)
+    assert rules["planner"] == "rules"
+    for key in ("predicted_energy_j", "planning_s", "plans", "expansions"):
+        assert rules[key] is None, key
+
+
+def test_planner_none_keeps_the_config_and_rules_overrides_it(tmp_path: Path) -> None:
+    """``planner=None`` climbs with the climber ``planner.enabled`` names, and ``"rules"``
+    overrides a config that enables the search. A search that finds no plan (here: a
+    descent, with a small search budget to fail fast) predicts nothing but still reports the
+    time it searched."""
     import shutil
 
     cfg = tmp_path / "configs"
@@ -404,13 +421,6 @@ def test_planner_figures_when_the_search_planner_climbs(tmp_path: Path) -> None:
     gait = cfg / "gait" / "climb.yaml"
     text, n = re.subn(r"(?m)^(\s+)enabled: false", r"\1enabled: true", gait.read_text())
     assert n == 1, "planner.enabled in gait/climb.yaml"
-    gait.write_text(text)
-    r = scripted.run_climb(0.5, config_dir=cfg)
-    assert r["planner"] == "search"
-    assert r["plans"] >= 1 and r["expansions"] >= 1, r["failure"]
-    assert r["predicted_energy_j"] is not None and r["predicted_energy_j"] > 0.0
-    assert r["planning_s"] is not None and r["planning_s"] > 0.0
-
     text, n = re.subn(r"(?m)^(\s+)max_expansions: \d+", r"\1max_expansions: 50", text)
     assert n == 1, "planner.max_expansions in gait/climb.yaml"
     gait.write_text(text)
@@ -419,6 +429,21 @@ def test_planner_figures_when_the_search_planner_climbs(tmp_path: Path) -> None:
     assert down["failure"].startswith("descent of 1 step failed: the search planner"), down
     assert down["plans"] == 0 and down["predicted_energy_j"] is None
     assert down["planning_s"] is not None and down["planning_s"] > 0.0
+
+    rules = scripted.run_climb(0.5, config_dir=cfg, descending=True, planner="rules")
+    assert rules["planner"] == "rules" and not rules["success"]
+    assert rules["failure"].startswith("descent of 1 step failed: the rule-based climber")
+    assert rules["predicted_energy_j"] is None and rules["planning_s"] is None
+    # The default config leaves planner.enabled off: None is the rule-based climber.
+    assert scripted.run_climb(0.5, max_cycles=0)["planner"] == "rules"
+
+
+def test_an_unknown_planner_names_the_value_and_the_accepted_ones() -> None:
+    with pytest.raises(cg.InvalidInputError, match="`planner`") as info:
+        scripted.run_climb(0.5, planner="nope")  # type: ignore[arg-type]
+    message = str(info.value)
+    assert '"nope"' in message and '"rules"' in message and '"search"' in message, message
+    assert isinstance(info.value, ValueError)
 
 
 def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
@@ -475,6 +500,40 @@ def test_cli_climb_down_reports_each_descent_as_a_failure(tmp_path: Path) -> Non
     assert "| down | — | **NO** |" in md and "0 of 1 climbs succeeded." in md
 
 
+def test_cli_climb_planner_search_climbs_and_walks_by_search(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    p = _cli("climb", "--rise", "0.5", "--planner", "search", "--json", "--sweep", "0",
+             "--out", str(out))  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    (line,) = p.stdout.splitlines()
+    row = json.loads(line)
+    assert row["planner"] == "search" and row["rise_ht"] == 0.5
+    assert row["predicted_energy_j"] > 0.0 and row["planning_s"] > 0.0
+    with (out / "climb_table.csv").open() as f:
+        (table,) = list(csv.DictReader(f))
+    assert table["planner"] == "search" and float(table["predicted_energy_j"]) > 0.0
+    # The sweep's walk (0 h_t: a 0.25 h_t step) is climbed by the chosen climber too.
+    md = (out / "climb_table.md").read_text()
+    assert "| predicted (J) | planning (s) |" in md
+    assert "walked by the search-based planner)" in md, md
+
+
+def test_cli_climb_planner_option(capsys: pytest.CaptureFixture[str]) -> None:
+    from cricket_gym import results
+    from cricket_gym.cli import build_parser, main
+
+    parse = build_parser().parse_args
+    assert parse(["climb"]).planner is None  # the config's choice
+    assert parse(["climb", "--planner", "rules"]).planner == "rules"
+    jobs = results.climb_jobs([1.0], seeds=[2], planner="search")
+    assert [(j.rise_ht, j.seed, j.planner) for j in jobs] == [(1.0, 2, "search")]
+    with pytest.raises(SystemExit) as info:
+        main(["climb", "--rise", "1", "--planner", "nope"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --planner: invalid choice: 'nope'" in err and "'search'" in err, err
+
+
 @pytest.mark.parametrize(
     ("args", "expected"),
     [
@@ -501,6 +560,7 @@ def test_cli_climb_bad_robot_options_say_what_was_expected(
     [
         (["--robots", "2", "--seed", str(2**63 - 1)], "the last seed 9223372036854775808 is above"),
         (["--down", "--record", "x.npz"], "--record records an upward climb"),
+        (["--planner", "search", "--record", "x.npz"], "--record records the rule-based gait"),
     ],
 )
 def test_cli_climb_refuses_option_combinations_before_running(

@@ -51,6 +51,27 @@ fn check_positive(name: &str, v: f64) -> crate::Result<()> {
     }
 }
 
+/// The climbers `run_climb`'s `planner` names.
+const PLANNERS: [&str; 2] = ["rules", "search"];
+
+/// `run_climb`'s `planner`: None keeps `gait/climb.yaml`'s `planner.enabled`; else whether
+/// the search-based planner climbs ("search") or the rule-based climber ("rules").
+fn parse_planner(planner: Option<&str>) -> crate::Result<Option<bool>> {
+    match planner {
+        None => Ok(None),
+        Some("rules") => Ok(Some(false)),
+        Some("search") => Ok(Some(true)),
+        Some(other) => Err(Error::invalid(
+            "planner",
+            format!(
+                "must be {:?} (the rule-based climber), {:?} (the search-based planner) or None \
+                 (gait/climb.yaml's planner.enabled), got {other:?}",
+                PLANNERS[0], PLANNERS[1]
+            ),
+        )),
+    }
+}
+
 fn check_config_dir(call: &str, dir: &Path) -> crate::Result<()> {
     if dir.is_dir() {
         Ok(())
@@ -75,6 +96,9 @@ struct ClimbArgs {
     descending: bool,
     /// Draw the robot's scales from `seed` as `CricketStairs-v0` with domain randomisation.
     randomize: bool,
+    /// Climb with the search-based planner (true) or the rule-based climber (false); None:
+    /// as `gait/climb.yaml`'s `planner.enabled` says.
+    search: Option<bool>,
 }
 
 /// What a climb ran: its report, the control period (s) and the robot's scales.
@@ -95,6 +119,7 @@ impl ClimbArgs {
         max_cycles: i64,
         descending: bool,
         randomize: bool,
+        planner: Option<&str>,
     ) -> crate::Result<Self> {
         check_positive("rise_ht", rise_ht)?;
         check_positive("tread_m", tread_m)?;
@@ -111,6 +136,7 @@ impl ClimbArgs {
             ));
         }
         check_seed(seed)?;
+        let search = parse_planner(planner)?;
         check_config_dir("run_climb()", &config_dir)?;
         Ok(ClimbArgs {
             config_dir,
@@ -121,6 +147,7 @@ impl ClimbArgs {
             max_cycles: max_cycles as usize,
             descending,
             randomize,
+            search,
         })
     }
 
@@ -135,8 +162,8 @@ impl ClimbArgs {
         Ok(cfg.draw(self.seed).scales)
     }
 
-    /// Set up with [`stairs_climb_setup`] (with the robot scaled by [`ClimbArgs::scales`])
-    /// and climb.
+    /// Set up with [`stairs_climb_setup`] (with the robot scaled by [`ClimbArgs::scales`]),
+    /// choose the climber (`search`) and climb.
     fn run(&self) -> crate::Result<ClimbRun> {
         let spec = StairsSpec {
             rise_ht: self.rise_ht,
@@ -146,13 +173,16 @@ impl ClimbArgs {
             ..Default::default()
         };
         let scales = self.scales()?;
-        let (mut sim, gait) = if self.randomize {
+        let (mut sim, mut gait) = if self.randomize {
             stairs_climb_setup_with(&self.config_dir, spec, |robot, sim| {
                 scale_robot(robot, sim, scales.mass, scales.friction, scales.motor)
             })?
         } else {
             stairs_climb_setup(&self.config_dir, spec)?
         };
+        if let Some(search) = self.search {
+            gait.planner.enabled = search;
+        }
         if self.seed != 0 {
             sim.reset(self.seed, None)?;
         }
@@ -278,8 +308,11 @@ fn bools<'py, T>(py: Python<'py>, v: &[T], f: impl Fn(&T) -> bool) -> Bound<'py,
 /// past the last edge (`direction` "down"). `randomize`: the robot's mass, friction and motor
 /// scales are what `CricketStairs-v0` with domain randomisation draws at a reset with `seed`
 /// (`configs/env/`'s `randomize` ranges; `mass_scale`, `friction_scale`, `motor_scale`).
-/// With the search planner (`gait/climb.yaml`'s `planner.enabled`), `predicted_energy_j`,
-/// `planning_s`, `plans` and `expansions` are its figures; with the rule-based climber None.
+/// `planner` chooses the climber: "rules" the rule-based one, "search" the search-based
+/// planner, None (the default) what `gait/climb.yaml`'s `planner.enabled` says; any other
+/// value raises `InvalidInputError`. The result's `planner` names the climber that ran. With
+/// the search planner, `predicted_energy_j`, `planning_s`, `plans` and `expansions` are its
+/// figures; with the rule-based climber None.
 ///
 /// Energies (`energy_j` = `energy_mech_j` + `energy_heat_j`), `distance_m` (the body's path
 /// length) and `energy_per_m` (eq. 8) are the energy meter's totals since reset, the settle
@@ -288,7 +321,7 @@ fn bools<'py, T>(py: Python<'py>, v: &[T], f: impl Fn(&T) -> bool) -> Bound<'py,
 #[pyfunction]
 #[pyo3(signature = (
     config_dir, rise_ht, tread_m=0.6, n_steps=1, seed=0, max_cycles=40, descending=false,
-    randomize=false
+    randomize=false, planner=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_climb<'py>(
@@ -301,9 +334,18 @@ pub fn run_climb<'py>(
     max_cycles: i64,
     descending: bool,
     randomize: bool,
+    planner: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let args = ClimbArgs::new(
-        config_dir, rise_ht, tread_m, n_steps, seed, max_cycles, descending, randomize,
+        config_dir,
+        rise_ht,
+        tread_m,
+        n_steps,
+        seed,
+        max_cycles,
+        descending,
+        randomize,
+        planner.as_deref(),
     )
     .map_err(|e| to_py_err(py, e))?;
     let ClimbRun {
