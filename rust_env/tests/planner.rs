@@ -367,7 +367,7 @@ fn only_the_configured_legs_flip_their_knees_and_each_flip_crosses_the_branch() 
     assert!(!flips.is_empty(), "no knee flip out of the posture stance");
     for e in &flips {
         for l in 0..4 {
-            let crossed = e.to.q[l * 4 + 2] * m.seeds[l][2] < 0.0;
+            let crossed = m.knee_flipped(l, &e.to.q);
             assert_eq!(crossed, e.to.flipped[l], "leg {l}: {}", e.motion.describe());
             assert!(!e.to.flipped[l] || g.planner.knee_flip_legs.contains(&l));
         }

@@ -151,8 +151,7 @@ impl<'a> SearchClimber<'a> {
             (-d.z).atan2(d.x.abs())
         });
         let q = &self.r.sim.state().q;
-        // A leg whose knee has crossed to the other branch than its IK seed's is flipped.
-        let flipped = std::array::from_fn(|l| q[l * 4 + 2] * self.model.seeds[l][2] < 0.0);
+        let flipped = std::array::from_fn(|l| self.model.knee_flipped(l, q));
         planner
             .stance_from(tips.map(|t| t.x), tilts, flipped, body)
             .map_err(|m| Error::gait("climb", format!("the measured stance: {m}")))

@@ -254,6 +254,12 @@ impl PlanModel {
         })
     }
 
+    /// Whether `leg`, at joint angles `q` (every leg's), stands on the other knee branch than
+    /// its IK seed's (the branch [`PlanModel::leg_ik`] solves on when `flipped`).
+    pub fn knee_flipped(&self, leg: usize, q: &[f64; N_JOINTS]) -> bool {
+        q[leg * 4 + 2] * self.seeds[leg][2] < 0.0
+    }
+
     /// Mass of one leg's links (kg).
     pub fn leg_mass(&self, leg: usize) -> f64 {
         self.link_mass[leg].iter().sum()
