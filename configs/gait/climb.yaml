@@ -64,7 +64,7 @@ planner:
   lattice_m: 0.04           # spacing of the candidate track placements along x
   max_step_m: 0.45          # longest swing (the rule-based gait's max_step_m)
   max_back_step_m: 0.2      # longest backward swing (staggering the front tracks before a rear lift)
-  tilts_rad: [0.0, 0.3, 0.6, 0.9, 1.2, -0.3]  # tip-down tilts of a planted track (negative: resting on its wrist end)
+  tilts_rad: [0.0, 0.3, 0.4, 0.5, 0.6, 0.9, 1.2, -0.3]  # tip-down tilts of a planted track (negative: resting on its wrist end); 0.4 is the rear tracks' tilt in the rule-based gait's stance before its rear lifts at 2 h_t (`PLAN_FROM_LOOP=3 cargo run --release --example plan_step -- 2`)
   knee_flip_legs: []        # legs whose swings may cross to the other knee branch in the air, through the stretched leg (none: no plan found so far uses a flip, and the extra candidates slow the search; [2, 3] plans from the rule-based gait's pre-lift stance at 1 h_t, where the posture's branch has none: see docs/results/README.md)
   clearance_m: 0.05         # swing clearance over the terrain under the path (clearance_m above)
   min_margin_m: 0.02        # every stance and lift (min_stability_margin_m above)

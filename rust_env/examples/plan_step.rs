@@ -2,11 +2,15 @@
 //! (rises in h_t; `PLAN_DOWN=1` descends them, `PLAN_EXP` sets the search's expansions, 200;
 //! `PLAN_START="fl fr rl rr x z pitch"` plans from the stance with those level tracks' tip x and
 //! that body pose, m and rad, instead of the robot's start; four more numbers, 0 or 1, say which
-//! legs stand on the other knee branch; `CRICKET_GYM_CONFIG_DIR` another configs/).
-use cricket_env::locomotion::climb::{stairs_climb_setup, SETTLE_STEPS};
+//! legs stand on the other knee branch; `PLAN_FROM_LOOP=N` plans from the state the rule-based
+//! gait leaves when its N-th movement loop (one leg's step) is about to begin, as measured in
+//! the simulation; `CRICKET_GYM_CONFIG_DIR` another configs/).
+use cricket_env::error::Error;
+use cricket_env::locomotion::climb::{stairs_climb_setup, Climber, SETTLE_STEPS};
 use cricket_env::locomotion::planner::execute::SearchClimber;
 use cricket_env::locomotion::planner::model::BodyPose;
 use cricket_env::locomotion::planner::search::Goal;
+use cricket_env::locomotion::stance::StopAtLoop;
 use cricket_env::physics::terrain::StairsSpec;
 fn main() {
     // CRICKET_GYM_CONFIG_DIR points the example at another configs/.
@@ -30,6 +34,14 @@ fn main() {
             sim.step(&q0, &[0.0; 4]).unwrap();
         }
         let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
+        if let Ok(v) = std::env::var("PLAN_FROM_LOOP") {
+            let mut rules = Climber::with_top(&mut sim, g.clone(), top).unwrap();
+            rules.set_hook(Box::new(StopAtLoop::new(v.parse().unwrap())));
+            match rules.climb(20) {
+                Err(Error::Interrupted(at)) => eprintln!("rule-based gait stopped at {at}"),
+                other => eprintln!("rule-based gait ended before that loop: {other:?}"),
+            }
+        }
         let c = SearchClimber::new(&mut sim, g, top, edge).unwrap();
         let t = std::time::Instant::now();
         let planned = match std::env::var("PLAN_START") {
@@ -72,6 +84,7 @@ fn main() {
                     p.expansions,
                     p.planning_s
                 );
+                println!("  from: {}", c.planner().describe(&p.start));
                 for e in &p.edges {
                     println!(
                         "  {} E {:.1} J T {:.2} s{}",

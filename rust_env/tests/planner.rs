@@ -397,3 +397,61 @@ fn a_climber_off_its_goal_level_names_the_track_and_the_level() {
     );
     assert!(!off.at_goal());
 }
+
+/// The plan from the state the rule-based gait reaches at `rise_ht` just before its first
+/// rear lift (its third movement loop), as measured in the simulation.
+fn plan_from_the_rule_based_pre_lift_state(
+    rise_ht: f64,
+) -> Result<cricket_env::locomotion::planner::search::Plan, cricket_env::Error> {
+    use cricket_env::locomotion::climb::{stairs_climb_setup, Climber};
+    use cricket_env::locomotion::planner::execute::SearchClimber;
+    use cricket_env::locomotion::stance::StopAtLoop;
+    let stairs = StairsSpec {
+        rise_ht,
+        ..StairsSpec::default()
+    };
+    let (mut sim, g) = stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
+    let q0 = sim.state().q_target;
+    for _ in 0..SETTLE_STEPS {
+        sim.step(&q0, &[0.0; 4]).expect("settle");
+    }
+    let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
+    {
+        let mut rules = Climber::with_top(&mut sim, g.clone(), top).expect("climber");
+        rules.set_hook(Box::new(StopAtLoop::new(3)));
+        let stopped = rules.climb(20).expect_err("stopped before its third loop");
+        assert!(stopped.to_string().contains("movement loop 3"), "{stopped}");
+    }
+    // Both front tracks press on the tread, both rear ones on the floor.
+    let cop: Vec<f64> = sim.state().track_cop_m.iter().map(|p| p[2]).collect();
+    assert!(cop[0] > top - 0.02 && cop[1] > top - 0.02, "{cop:?}");
+    assert!(cop[2] < 0.02 && cop[3] < 0.02, "{cop:?}");
+    let climber = SearchClimber::new(&mut sim, g, top, edge).expect("search climber");
+    climber.plan()
+}
+
+#[test]
+fn from_the_rule_based_pre_lift_state_the_rear_legs_are_planned_up_two_and_three_track_heights() {
+    for rise_ht in [2.0, 3.0] {
+        let plan = plan_from_the_rule_based_pre_lift_state(rise_ht)
+            .unwrap_or_else(|e| panic!("{rise_ht} h_t: {e}"));
+        let last = &plan.edges.last().expect("motions").to;
+        let top = 0.1 * rise_ht;
+        for (leg, p) in last.place.iter().enumerate() {
+            assert!(
+                (p.level - top).abs() < 0.01,
+                "{rise_ht} h_t: {} ends on {} ({plan:?})",
+                LEG_NAMES[leg],
+                p.level
+            );
+        }
+        for leg in ["rl", "rr"] {
+            assert!(
+                plan.edges
+                    .iter()
+                    .any(|e| e.motion.describe() == format!("step {leg}")),
+                "{rise_ht} h_t: {leg} never steps"
+            );
+        }
+    }
+}

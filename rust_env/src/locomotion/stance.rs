@@ -133,6 +133,48 @@ pub trait StepHook {
     }
 }
 
+/// A hook that stops a gait when its `stop`-th movement loop is about to begin (an
+/// `Error::Interrupted` naming the loop), leaving the simulation in the state the gait had
+/// reached: for planning from a stance the rule-based gait walks into.
+#[derive(Clone, Copy, Debug)]
+pub struct StopAtLoop {
+    /// The movement loop (1 = the first) before which the gait stops.
+    pub stop: usize,
+    started: usize,
+}
+
+impl StopAtLoop {
+    /// Stop before movement loop `stop` (1 = the first).
+    pub fn new(stop: usize) -> Self {
+        StopAtLoop { stop, started: 0 }
+    }
+}
+
+impl StepHook for StopAtLoop {
+    fn step(
+        &mut self,
+        sim: &mut Simulation,
+        q: &[f64; N_JOINTS],
+        speeds: &[f64; N_TRACKS],
+        _clock: &GaitClock,
+    ) -> Result<()> {
+        sim.step(q, speeds).map(|_| ())
+    }
+
+    fn loop_start(
+        &mut self,
+        _sim: &Simulation,
+        _leg: usize,
+        _params: &mut GaitParams,
+    ) -> Result<()> {
+        self.started += 1;
+        if self.started >= self.stop {
+            return Err(Error::Interrupted(format!("movement loop {}", self.stop)));
+        }
+        Ok(())
+    }
+}
+
 pub struct MoveRunner<'a> {
     /// The simulation.
     pub sim: &'a mut Simulation,

@@ -101,7 +101,7 @@ impl Default for PlannerParams {
             lattice_m: 0.04,
             max_step_m: 0.45,
             max_back_step_m: 0.2,
-            tilts_rad: vec![0.0, 0.3, 0.6, 0.9, 1.2, -0.3],
+            tilts_rad: vec![0.0, 0.3, 0.4, 0.5, 0.6, 0.9, 1.2, -0.3],
             knee_flip_legs: Vec::new(),
             clearance_m: 0.05,
             min_margin_m: 0.02,

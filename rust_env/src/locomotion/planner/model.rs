@@ -28,8 +28,9 @@ pub const MIN_KNEE_RAD: f64 = 0.12;
 /// along the climb.
 pub const MAX_YAW_RAD: f64 = 0.6;
 /// How far a wrist may pass inboard of its shoulder along x (m): beyond, the leg has flipped
-/// onto the branch that sweeps through the ground.
-pub const WRIST_INBOARD_M: f64 = 0.15;
+/// onto the branch that sweeps through the ground. A front leg folded to lift its track onto
+/// a 2 h_t step puts its wrist 0.15-0.18 m behind its shoulder.
+pub const WRIST_INBOARD_M: f64 = 0.25;
 /// Two heights within this are one level (m).
 pub const LEVEL_TOL_M: f64 = 0.005;
 

@@ -46,9 +46,14 @@ const SWING_STEP_M: f64 = 0.04;
 const AIR_CLEARANCE_M: f64 = 0.005;
 
 /// Most lift poses kept per leg and stance.
-const LIFT_POSES: usize = 12;
+const LIFT_POSES: usize = 36;
+/// Most body heights kept per body shift of a lift (at least `LIFT_HEIGHT_SPREAD_M` apart): a
+/// swing up a high step needs the body higher than the lowest pose that holds the lift.
+const LIFT_HEIGHTS: usize = 3;
+/// See [`LIFT_HEIGHTS`] (m).
+const LIFT_HEIGHT_SPREAD_M: f64 = 0.05;
 /// Most body poses tried for them.
-const MAX_LIFT_CHECKS: usize = 500;
+const MAX_LIFT_CHECKS: usize = 1500;
 
 /// A body pose from which a leg can lift: the joint targets there, and (solved when a step
 /// first uses it) the heat rates of holding it on four tracks and on the three that stay down
@@ -700,7 +705,8 @@ impl<'t> Planner<'t> {
 
     /// Body poses from which `leg` can lift out of stance `n`: the four tracks reached and
     /// clear, the three others holding the robot with the margin, nearest the present pose
-    /// first (at most `LIFT_POSES`, one per body shift along x and y).
+    /// first (at most `LIFT_POSES`; per body shift along x and y, up to `LIFT_HEIGHTS` body
+    /// heights, over pitches around the tracks' slope and around level).
     fn lift_poses(&self, n: &StanceNode, leg: usize) -> Result<Vec<LiftPose>, &'static str> {
         let p = &self.params;
         let mut three: [Option<&Placement>; 4] = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
@@ -736,17 +742,32 @@ impl<'t> Planner<'t> {
             let y = n.body.y + dy;
             let z_line = mz + slope * (x - mx) + p.body_height_m;
             let pitch0 = slope.atan();
+            // Pitches around the tracks' slope, then around level (a rear leg reaching up onto
+            // a step needs the body levelled, its rear shoulders raised).
+            let mut pitches: Vec<f64> = p.body_dpitch_rad.iter().map(|dp| pitch0 + dp).collect();
             for &dp in &p.body_dpitch_rad {
+                if pitches.iter().all(|q| (q - dp).abs() > 0.05) {
+                    pitches.push(dp);
+                }
+            }
+            let mut kept_dz: Vec<f64> = Vec::new();
+            for &pitch in &pitches {
                 for &dz in &p.body_dz_m {
                     checks += 1;
                     if checks > MAX_LIFT_CHECKS || out.len() >= LIFT_POSES {
                         break 'shift;
                     }
+                    if kept_dz
+                        .iter()
+                        .any(|k| (k - dz).abs() < LIFT_HEIGHT_SPREAD_M)
+                    {
+                        continue;
+                    }
                     let body = BodyPose {
                         x,
                         y,
                         z: z_line + dz,
-                        pitch: pitch0 + dp,
+                        pitch,
                     };
                     let Some(q_shift) = self.all_ik(&body, &before, n.flipped) else {
                         continue;
@@ -780,7 +801,10 @@ impl<'t> Planner<'t> {
                         q_shift,
                         heat: std::cell::OnceCell::new(),
                     });
-                    continue 'shift;
+                    kept_dz.push(dz);
+                    if kept_dz.len() >= LIFT_HEIGHTS {
+                        continue 'shift;
+                    }
                 }
             }
         }
@@ -839,6 +863,9 @@ impl<'t> Planner<'t> {
             ) {
                 Ok(s) => s,
                 Err(e) => {
+                    if self.debug {
+                        eprintln!("      lift pose {body:.3?}: {e}");
+                    }
                     first_fail = e;
                     continue;
                 }
