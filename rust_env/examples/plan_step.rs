@@ -2,9 +2,11 @@
 //! (rises in h_t; `PLAN_DOWN=1` descends them, `PLAN_EXP` sets the search's expansions, 200;
 //! `PLAN_START="fl fr rl rr x z pitch"` plans from the stance with those level tracks' tip x and
 //! that body pose, m and rad, instead of the robot's start; four more numbers, 0 or 1, say which
-//! legs stand on the other knee branch; `PLAN_FROM_LOOP=N` plans from the state the rule-based
+//! legs stand on the other knee branch, and `PLAN_START_TILTS="fl fr rl rr"` sets the tracks'
+//! tilts (rad); `PLAN_FROM_LOOP=N` plans from the state the rule-based
 //! gait leaves when its N-th movement loop (one leg's step) is about to begin, as measured in
-//! the simulation; `CRICKET_GYM_CONFIG_DIR` another configs/).
+//! the simulation; `PLAN_STANCES=1` prints the stance each motion ends in;
+//! `CRICKET_GYM_CONFIG_DIR` another configs/).
 use cricket_env::error::Error;
 use cricket_env::locomotion::climb::{stairs_climb_setup, Climber, SETTLE_STEPS};
 use cricket_env::locomotion::planner::execute::SearchClimber;
@@ -59,7 +61,12 @@ fn main() {
                     z: a[5],
                     pitch: a[6],
                 };
-                match planner.stance_from([a[0], a[1], a[2], a[3]], [0.0; 4], flipped, body) {
+                // PLAN_START_TILTS="fl fr rl rr": the tracks' tilts (rad, tip down), 0 unless set.
+                let tilts: Vec<f64> = std::env::var("PLAN_START_TILTS")
+                    .map(|v| v.split_whitespace().map(|x| x.parse().unwrap()).collect())
+                    .unwrap_or_else(|_| vec![0.0; 4]);
+                let tilts = [tilts[0], tilts[1], tilts[2], tilts[3]];
+                match planner.stance_from([a[0], a[1], a[2], a[3]], tilts, flipped, body) {
                     Ok(start) => planner
                         .plan(
                             &start,
@@ -97,6 +104,9 @@ fn main() {
                             String::new()
                         }
                     );
+                    if std::env::var_os("PLAN_STANCES").is_some() {
+                        println!("    to: {}", c.planner().describe(&e.to));
+                    }
                 }
             }
             Err(e) => println!("rise {rise}: {e} ({:.2} s)", t.elapsed().as_secs_f64()),

@@ -75,6 +75,10 @@ struct Swing {
     lift: f64,
 }
 
+/// Pitches (rad, leading end up) a swing may carry its track at the top of its lift, tried
+/// in turn: at its own pitch first.
+const SWING_PITCHES_RAD: [f64; 3] = [0.0, 0.3, 0.6];
+
 /// Samples of the joint path into a knee flip (the leg sweeps through its stretched pose
 /// there, so the path between the two waypoints is checked densely).
 const FLIP_SAMPLES: usize = 12;
@@ -549,6 +553,7 @@ impl<'t> Planner<'t> {
         b: &Placement,
         flipped: bool,
         flips: bool,
+        nose_up: f64,
     ) -> Result<Swing, &'static str> {
         let c = self.params.clearance_m;
         let r = self.model.track_r;
@@ -560,10 +565,36 @@ impl<'t> Planner<'t> {
         let up = Vector3::z();
         let lift_a = (a.tip.z.max(a.wrist.z) + c).max(z_top) - a.tip.z.max(a.wrist.z);
         let over_b = z_top - b.tip.z.max(b.wrist.z);
+        // At the top of the lift the track may be pitched `nose_up` (rad), its leading end
+        // (the one ahead in the swing's direction) up at the clearance height and its
+        // trailing end below it, as tracked robots meet a step: the leg folds less than
+        // lifting the whole track to that height.
+        let top_a = if nose_up > 0.0 {
+            let fwd = if b.tip.x >= a.tip.x { 1.0 } else { -1.0 };
+            let lead_is_tip = fwd * (a.tip.x - a.wrist.x) >= 0.0;
+            let (lead, trail) = if lead_is_tip {
+                (a.tip, a.wrist)
+            } else {
+                (a.wrist, a.tip)
+            };
+            let len = (lead - trail).norm();
+            let lead_up = lead + up * lift_a;
+            let trail_up = lead_up - Vector3::new(fwd * nose_up.cos(), 0.0, nose_up.sin()) * len;
+            if trail_up.z < trail.z + c.min(lift_a) {
+                return Err("swing pitch");
+            }
+            if lead_is_tip {
+                (lead_up, trail_up)
+            } else {
+                (trail_up, lead_up)
+            }
+        } else {
+            (a.tip + up * lift_a, a.wrist + up * lift_a)
+        };
         let ends: [(Vector3<f64>, Vector3<f64>); 6] = [
             (a.tip, a.wrist),
             (a.tip + up * c.min(lift_a), a.wrist + up * c.min(lift_a)),
-            (a.tip + up * lift_a, a.wrist + up * lift_a),
+            top_a,
             (
                 b.tip + up * over_b.max(0.02),
                 b.wrist + up * over_b.max(0.02),
@@ -826,15 +857,15 @@ impl<'t> Planner<'t> {
         poses: &[LiftPose],
     ) -> Result<Edge, &'static str> {
         let p = &self.params;
-        let mut three: [Option<&Placement>; 4] = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
-        three[leg] = None;
         let need = p.min_margin_m + p.lift_margin_m;
-        let mut after: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
-        after[leg] = to;
         let com0 = self.model.com(&n.body, &n.q);
         let mut first_fail = "reach";
         let mut flipped = n.flipped;
         flipped[leg] ^= flip;
+        let mut three: [Option<&Placement>; 4] = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
+        three[leg] = None;
+        let mut after: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
+        after[leg] = to;
         for lp in poses {
             let body = lp.body;
             let Some(ql) = self
@@ -852,23 +883,36 @@ impl<'t> Planner<'t> {
                 first_fail = "clearance";
                 continue;
             }
-            let sw = match self.swing(
-                &body,
-                &lp.q_shift,
-                leg,
-                &n.place[leg],
-                to,
-                n.flipped[leg],
-                flip,
-            ) {
-                Ok(s) => s,
-                Err(e) => {
-                    if self.debug {
-                        eprintln!("      lift pose {body:.3?}: {e}");
+            // The swing: the track carried at its own pitch, else lifted leading end up.
+            let mut found = None;
+            for &pitch in &SWING_PITCHES_RAD {
+                match self.swing(
+                    &body,
+                    &lp.q_shift,
+                    leg,
+                    &n.place[leg],
+                    to,
+                    n.flipped[leg],
+                    flip,
+                    pitch,
+                ) {
+                    Ok(s) => {
+                        found = Some(s);
+                        break;
                     }
-                    first_fail = e;
-                    continue;
+                    Err(e) => {
+                        if self.debug {
+                            eprintln!("      lift pose {body:.3?}, swing pitch {pitch}: {e}");
+                        }
+                        // A pitch too steep for the lift is no reason: the level swing's is.
+                        if e != "swing pitch" {
+                            first_fail = e;
+                        }
+                    }
                 }
+            }
+            let Some(sw) = found else {
+                continue;
             };
             let (swing, lift) = (&sw.waypoints, sw.lift);
             // Margins along the swing (the leg's mass moves the COM).
