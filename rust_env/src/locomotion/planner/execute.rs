@@ -188,6 +188,9 @@ impl<'a> SearchClimber<'a> {
                 dxs[*leg] = *dx;
                 self.drive(dxs, *end, speed)?;
             }
+            Motion::Shift { path, .. } => {
+                self.r.move_through(path, settle)?;
+            }
             Motion::Roll { dx } => {
                 let speed = self
                     .gait

@@ -75,6 +75,8 @@ pub struct PlannerParams {
     pub slides_m: Vec<f64>,
     /// Rolls tried (m).
     pub rolls_m: Vec<f64>,
+    /// Body shifts over four planted tracks tried (m, +x forward).
+    pub shifts_m: Vec<f64>,
     /// Least normal force on a planted contact (N).
     pub min_normal_n: f64,
     /// Energy-time trade: cost = energy (J) + this × duration (s).
@@ -117,6 +119,7 @@ impl Default for PlannerParams {
             body_step_m: 0.02,
             slides_m: vec![0.1, 0.2, -0.1],
             rolls_m: vec![0.05, 0.1, 0.2, 0.4],
+            shifts_m: vec![0.1, 0.2, -0.1],
             min_normal_n: 2.0,
             time_weight_j_per_s: 0.0,
             heuristic_step_j: [10.0, 10.0, 40.0, 40.0],

@@ -136,6 +136,15 @@ pub enum Motion {
         /// How far (m).
         dx: f64,
     },
+    /// The body moves `dx` along x (and to the height and pitch of the pose it ends in) over
+    /// the four planted tracks, the joints through `path` (inverse kinematics of the body's
+    /// path every few centimetres; the last is the end), the belts still.
+    Shift {
+        /// How far (m, +x forward).
+        dx: f64,
+        /// Joint targets along the shift.
+        path: Vec<[f64; N_JOINTS]>,
+    },
 }
 
 impl Motion {
@@ -145,6 +154,7 @@ impl Motion {
             Motion::Step { leg, .. } => format!("step {}", LEG_NAMES[*leg]),
             Motion::Slide { leg, dx, .. } => format!("slide {} {dx:+.2} m", LEG_NAMES[*leg]),
             Motion::Roll { dx } => format!("roll {dx:+.2} m"),
+            Motion::Shift { dx, .. } => format!("shift body {dx:+.2} m"),
         }
     }
 }
@@ -1039,6 +1049,93 @@ impl<'t> Planner<'t> {
         })
     }
 
+    /// The body moved `dx` along x over the four planted tracks, to the first of the body
+    /// heights and pitches of a lift pose (around the tracks' line, then level) from which
+    /// the joint angles reach every track, solved along the body's straight path every
+    /// `SWING_STEP_M` (joint-space interpolation between two stances would drag the planted
+    /// tracks through their surfaces), each clear of the terrain, with the margin and
+    /// holding forces on all four at the end: the edge.
+    fn shift(&self, n: &StanceNode, dx: f64) -> Option<Edge> {
+        let p = &self.params;
+        let place: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
+        let four = place.map(Some);
+        let (mx, mz, slope) = self.body_line(&place);
+        let x = n.body.x + dx;
+        let z_line = mz + slope * (x - mx) + p.body_height_m;
+        let pitch0 = slope.atan();
+        let mut pitches: Vec<f64> = p.body_dpitch_rad.iter().map(|dp| pitch0 + dp).collect();
+        for &dp in &p.body_dpitch_rad {
+            if pitches.iter().all(|q| (q - dp).abs() > 0.05) {
+                pitches.push(dp);
+            }
+        }
+        let waypoints = (dx.abs() / SWING_STEP_M).ceil().max(1.0) as usize;
+        'pose: for &pitch in &pitches {
+            for &dz in &p.body_dz_m {
+                let body = BodyPose {
+                    x,
+                    y: n.body.y,
+                    z: z_line + dz,
+                    pitch,
+                };
+                let Some(end) = self.all_ik(&body, &place, n.flipped) else {
+                    continue;
+                };
+                if PlanModel::margin(&self.model.com(&body, &end), &four) < p.min_margin_m {
+                    continue;
+                }
+                let mut path = Vec::with_capacity(waypoints);
+                for k in 1..=waypoints {
+                    let f = k as f64 / waypoints as f64;
+                    let at = BodyPose {
+                        x: n.body.x + f * (body.x - n.body.x),
+                        y: body.y,
+                        z: n.body.z + f * (body.z - n.body.z),
+                        pitch: n.body.pitch + f * (body.pitch - n.body.pitch),
+                    };
+                    let Some(q) = self.all_ik(&at, &place, n.flipped) else {
+                        continue 'pose;
+                    };
+                    if !self.clear(&at, &q, [true; 4]) {
+                        continue 'pose;
+                    }
+                    path.push(q);
+                }
+                let Some((h, _)) =
+                    self.model
+                        .holding(&body, &end, &four, self.friction, p.min_normal_n)
+                else {
+                    continue;
+                };
+                // The duration of the joint path execution follows through the waypoints.
+                let points: Vec<Vec<f64>> = std::iter::once(n.q.to_vec())
+                    .chain(path.iter().map(|q| q.to_vec()))
+                    .collect();
+                let t = JointPath::through(&points, self.max_acc, 0.05)
+                    .ok()?
+                    .duration_s()
+                    + self.settle_s;
+                let weight = self.model.mass * self.model.g;
+                let rise = self.model.com(&body, &end).z - self.model.com(&n.body, &n.q).z;
+                let energy = 0.5 * (n.heat_w + h) * t + rise.max(0.0) * weight;
+                return Some(Edge {
+                    motion: Motion::Shift { dx, path },
+                    energy_j: energy,
+                    duration_s: t,
+                    to: StanceNode {
+                        place: n.place.clone(),
+                        body,
+                        q: end,
+                        heat_w: h,
+                        flipped: n.flipped,
+                    },
+                });
+            }
+        }
+        self.fail("shift");
+        None
+    }
+
     fn roll(&self, n: &StanceNode, dx: f64) -> Option<Edge> {
         if n.place.iter().any(|p| p.tilt != 0.0) {
             return None;
@@ -1096,6 +1193,9 @@ impl<'t> Planner<'t> {
         let mut out = Vec::new();
         for &dx in &p.rolls_m {
             out.extend(self.roll(n, dx));
+        }
+        for &dx in &p.shifts_m {
+            out.extend(self.shift(n, dx));
         }
         for leg in 0..4 {
             for &dx in &p.slides_m {
