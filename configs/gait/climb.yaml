@@ -74,6 +74,7 @@ planner:
   min_support_m: 0.12       # a level track rests on at least this much of its length
   body_height_m: 0.17       # body centre above the tracks' mean axis line (the climbing posture: 0.163)
   max_body_shift_m: 0.3
+  shifts_m: [0.1, 0.2, -0.1] # body shifts over four planted tracks tried as motions of their own (+ forward). Measured (`CRICKET_CLIMB_PLANNER=search cargo run --release --example climb -- 0.5 1`): with them 0.5 h_t climbs on 785 J in 45.3 s, without on 1,023 J in 57.4 s; 1 h_t on 1,036 J against 1,083 J, but planning 37 s against 5 s
   side_shifts_m: [0.0]      # sideways body shifts before a lift: none. Over planted tracks a sideways shift turns each leg's plane (joint 1) and the track in it, which then skids on its belt's length: measured (`CRICKET_CLIMB_PLANNER=search cargo run --release --example climb -- 0.5`), a 4 cm shift slid the tracks 4 cm instead of the body, and the climb failed on the drift; without shifts it climbs
   heuristic_step_j: [10.0, 10.0, 40.0, 40.0]  # ASSUMPTION (search guidance): the heuristic's energy of the swing still needed by each track (fl, fr, rl, rr) off the goal level. Measured at 1 h_t (`PLAN_EXP=10000 cargo run --release --example plan_step -- 1`): 10 J each, no plan in 10,000 expansions; 20 J each, a plan predicting 795 J in 2,256; rear 20 J, 654 J in 5,525; rear 40 J, 641 J in 3,349
   heuristic_weight: 5.0     # weighted A* (1 = A*)

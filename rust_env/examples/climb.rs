@@ -3,7 +3,8 @@
 //! another configs/ folder (for tuning the gait), CRICKET_CLIMB_SCALES="mass friction motor" to
 //! scale the robot as the environments' domain randomisation does, CRICKET_CLIMB_STEPS and
 //! CRICKET_CLIMB_TREAD (m) to climb a staircase, CRICKET_CLIMB_PLANNER=search to climb with the
-//! search-based planner (each motion's predicted and measured energy and time printed).
+//! search-based planner (each motion's predicted and measured energy and time printed),
+//! CRICKET_CLIMB_DOWN=1 to descend the steps instead (the robot starts on the top level).
 use cricket_env::locomotion::climb::{run_climb, scale_robot, stairs_climb_setup_with};
 use cricket_env::physics::terrain::StairsSpec;
 fn main() {
@@ -27,6 +28,7 @@ fn main() {
             rise_ht: rise,
             n_steps,
             tread_m,
+            descending: std::env::var_os("CRICKET_CLIMB_DOWN").is_some(),
             ..defaults
         };
         let (mut sim, g) =

@@ -213,6 +213,11 @@ fn planner_parameters_are_checked_by_name() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("lattice"), "{e}");
+    let far = format!("{text}\nplanner: {{shifts_m: [0.1, 5.0]}}\n");
+    let e = GaitParams::from_yaml(&far, "climb.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("planner.shifts_m") && e.contains("5.0"), "{e}");
 }
 
 /// The robot in the climbing posture on flat ground, settled.
@@ -276,9 +281,16 @@ fn a_climb_without_a_plan_ends_with_its_reason() {
 /// Plan and climb one step of `rise_ht` through the simulation, checking what every climb
 /// must give; the simulation at the end and its report.
 fn climb_one_step(rise_ht: f64) -> (cricket_env::Simulation, GaitParams) {
+    walk_one_step(rise_ht, false)
+}
+
+/// One step of `rise_ht` climbed (or, `descending`, descended) by the search-based planner
+/// through the simulation, checked motion by motion.
+fn walk_one_step(rise_ht: f64, descending: bool) -> (cricket_env::Simulation, GaitParams) {
     use cricket_env::locomotion::climb::{run_climb, stairs_climb_setup};
     let stairs = StairsSpec {
         rise_ht,
+        descending,
         ..StairsSpec::default()
     };
     let (mut sim, mut g) =
@@ -304,10 +316,23 @@ fn climb_one_step(rise_ht: f64) -> (cricket_env::Simulation, GaitParams) {
         );
     }
     assert!(rep.energy.total_j > 0.0);
-    // Every track on the tread, past its edge.
+    // Every track on the goal level, past its edge.
     let s = sim.state();
     assert!(s.body_pos[0] > sim.terrain().goal_x_m, "{:?}", s.body_pos);
+    let goal_z = sim.terrain().top_z_m;
+    for (leg, cop) in s.track_cop_m.iter().enumerate() {
+        assert!(
+            (cop[2] - goal_z).abs() < 0.02,
+            "{}: {cop:?}",
+            LEG_NAMES[leg]
+        );
+    }
     (sim, g)
+}
+
+#[test]
+fn a_half_track_height_step_down_is_planned_and_descended_through_the_simulation() {
+    walk_one_step(0.5, true);
 }
 
 #[test]

@@ -10,9 +10,11 @@
 //! A node is a stance: the four tracks' placements and a body pose, every track down. An edge
 //! is one motion: a **step** (the body shifts over the four planted tracks to a pose from
 //! which one leg can lift with the configured margin, then that leg swings to a new placement:
-//! lift, carry over the terrain, lower), a **slide** (one level track driven along its level
-//! by its belt while its leg follows, the body still), or a **roll** (every track level, the
-//! belts drive the whole robot, the joints still). An edge is feasible when every
+//! lift, carry over the terrain, lower, the track carried at its own pitch or nose-up over
+//! an edge), a **shift** (the body moves over the four planted tracks, the belts still), a
+//! **slide** (one level track driven along its level by its belt while its leg follows, the
+//! body still), or a **roll** (every track level, the belts drive the whole robot, the
+//! joints still). An edge is feasible when every
 //! configuration along it reaches its tracks by inverse kinematics within the joint limits,
 //! clears the terrain and itself, and is in static equilibrium on the tracks that stay down
 //! with the paper's stability margin at least the minimum (the least-heat contact-force QP of
@@ -210,6 +212,19 @@ impl PlannerParams {
                 "planner.heuristic_step_j",
                 format!("each of the four (fl, fr, rl, rr) must be in [0, 1000] J, got {v}"),
             ));
+        }
+        for (name, list) in [
+            ("planner.slides_m", &self.slides_m),
+            ("planner.rolls_m", &self.rolls_m),
+            ("planner.shifts_m", &self.shifts_m),
+        ] {
+            if list.iter().any(|v| !v.is_finite() || v.abs() > 1.0) {
+                return Err(crate::error::Error::config(
+                    source,
+                    name,
+                    format!("must be a list of finite distances within ±1 m, got {list:?}"),
+                ));
+            }
         }
         for (name, list) in [
             ("planner.tilts_rad", &self.tilts_rad),
