@@ -124,7 +124,7 @@ impl Default for PlannerParams {
             shifts_m: vec![0.1, 0.2, -0.1],
             min_normal_n: 2.0,
             time_weight_j_per_s: 0.0,
-            heuristic_step_j: [10.0, 10.0, 40.0, 40.0],
+            heuristic_step_j: [10.0, 10.0, 20.0, 20.0],
             heuristic_weight: 5.0,
             max_expansions: 3000,
             replan_track_m: 0.05,
