@@ -433,6 +433,20 @@ impl<'t> Planner<'t> {
             .sum()
     }
 
+    /// The body pitches a pose over tracks of `slope` may take: around the tracks' slope,
+    /// then around level (a rear leg reaching up onto a step needs the body levelled, its
+    /// rear shoulders raised), none within 0.05 rad of one before it.
+    fn body_pitches(&self, slope: f64) -> Vec<f64> {
+        let dps = &self.params.body_dpitch_rad;
+        let mut pitches: Vec<f64> = dps.iter().map(|dp| slope.atan() + dp).collect();
+        for &dp in dps {
+            if pitches.iter().all(|q| (q - dp).abs() > 0.05) {
+                pitches.push(dp);
+            }
+        }
+        pitches
+    }
+
     /// The body's preferred height and pitch over a set of placements, at body x `x`: the
     /// least-squares line through the tracks' axis ends, `body_height_m` above it.
     fn body_line(&self, place: &[&Placement]) -> (f64, f64, f64) {
@@ -782,15 +796,7 @@ impl<'t> Planner<'t> {
             let x = n.body.x + dx;
             let y = n.body.y + dy;
             let z_line = mz + slope * (x - mx) + p.body_height_m;
-            let pitch0 = slope.atan();
-            // Pitches around the tracks' slope, then around level (a rear leg reaching up onto
-            // a step needs the body levelled, its rear shoulders raised).
-            let mut pitches: Vec<f64> = p.body_dpitch_rad.iter().map(|dp| pitch0 + dp).collect();
-            for &dp in &p.body_dpitch_rad {
-                if pitches.iter().all(|q| (q - dp).abs() > 0.05) {
-                    pitches.push(dp);
-                }
-            }
+            let pitches = self.body_pitches(slope);
             let mut kept_dz: Vec<f64> = Vec::new();
             for &pitch in &pitches {
                 for &dz in &p.body_dz_m {
@@ -1062,13 +1068,7 @@ impl<'t> Planner<'t> {
         let (mx, mz, slope) = self.body_line(&place);
         let x = n.body.x + dx;
         let z_line = mz + slope * (x - mx) + p.body_height_m;
-        let pitch0 = slope.atan();
-        let mut pitches: Vec<f64> = p.body_dpitch_rad.iter().map(|dp| pitch0 + dp).collect();
-        for &dp in &p.body_dpitch_rad {
-            if pitches.iter().all(|q| (q - dp).abs() > 0.05) {
-                pitches.push(dp);
-            }
-        }
+        let pitches = self.body_pitches(slope);
         let waypoints = (dx.abs() / SWING_STEP_M).ceil().max(1.0) as usize;
         'pose: for &pitch in &pitches {
             for &dz in &p.body_dz_m {
