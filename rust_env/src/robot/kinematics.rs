@@ -182,8 +182,26 @@ impl LegKinematics {
     /// Body-frame poses of URDF links 1..4: link `i` is `F_{i-1} · Rot_z(θ_i)`
     /// (origin on joint `i`'s axis, z along the axis).
     pub fn link_frames(&self, q: &[f64; 4]) -> [Isometry3<f64>; 4] {
-        let f = self.frames(q);
-        std::array::from_fn(|i| f[i] * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), q[i]))
+        self.frames_and_links(q).1
+    }
+
+    /// [`LegKinematics::frames`] and [`LegKinematics::link_frames`] in one pass down the
+    /// chain: link `i` is `F_{i-1} · Rot_z(θ_i)` and `F_i` is link `i` times the joint's
+    /// fixed part `Trans(a_i, 0, b_i) · Rot_x(α_i)` (the D-H transform split at its
+    /// rotation about z), so each joint costs one rotation built from its angle.
+    pub fn frames_and_links(&self, q: &[f64; 4]) -> ([Isometry3<f64>; 5], [Isometry3<f64>; 4]) {
+        let mut f = [self.base; 5];
+        let mut links = [self.base; 4];
+        for i in 0..4 {
+            let p = &self.dh[i];
+            links[i] = f[i] * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), q[i]);
+            let fixed = Isometry3::from_parts(
+                Translation3::new(p.a, 0.0, p.b),
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), p.alpha),
+            );
+            f[i + 1] = links[i] * fixed;
+        }
+        (f, links)
     }
 
     /// Track tip (origin of F4) in the body frame.
@@ -698,6 +716,13 @@ mod tests {
                     let r = next.rotation.to_rotation_matrix();
                     let r_f = f[i + 1].rotation.to_rotation_matrix();
                     assert_abs_diff_eq!(r.matrix(), r_f.matrix(), epsilon = 1e-12);
+                }
+                // The one-pass chain gives the same frames as the D-H transforms.
+                let (f1, _) = leg.frames_and_links(&q);
+                for i in 0..5 {
+                    let d = f1[i].inverse() * f[i];
+                    assert!(d.translation.vector.norm() < 1e-12, "F{i} of {q:?}");
+                    assert!(d.rotation.angle() < 1e-9, "F{i} of {q:?}");
                 }
             }
         }

@@ -419,8 +419,7 @@ impl PlanModel {
         q: &[f64; 4],
     ) -> [(Vector3<f64>, Vector3<f64>, f64); 3] {
         let k = &self.legs[leg];
-        let lf = k.link_frames(q);
-        let f = k.frames(q);
+        let (f, lf) = k.frames_and_links(q);
         let seg = |i: usize, r: f64| {
             let a = iso * (lf[i] * Point3::new(0.0, 0.0, k.dh[i].b));
             let b = iso * Point3::from(f[i + 1].translation.vector);
@@ -450,8 +449,7 @@ impl PlanModel {
     /// The torques `leg`'s joints hold against the weight of its own links (N·m).
     fn leg_gravity_torque(&self, iso: &Isometry3<f64>, leg: usize, q: &[f64; 4]) -> Vector4<f64> {
         let k = &self.legs[leg];
-        let frames = k.frames(q);
-        let lf = k.link_frames(q);
+        let (frames, lf) = k.frames_and_links(q);
         let g = Vector3::new(0.0, 0.0, -self.g);
         Vector4::from_fn(|j, _| {
             let axis = iso.rotation * (frames[j].rotation * Vector3::z());
@@ -584,7 +582,10 @@ impl PlanModel {
                 }
             }
         }
-        (0..4).find_map(|leg| self.leg_collision(terrain, &iso, q, leg, planted[leg], c))
+        let segs: [_; 4] = std::array::from_fn(|leg| self.leg_segments(leg, &iso, &leg_q(q, leg)));
+        (0..4).find_map(|leg| {
+            Self::segments_collision(terrain, leg, &segs[leg], &segs[leg ^ 2], planted[leg], c)
+        })
     }
 
     /// What of one leg collides, if anything: an upper link within `c.link` of the terrain,
@@ -601,6 +602,20 @@ impl PlanModel {
         c: &Clearances,
     ) -> Option<Collision> {
         let segs = self.leg_segments(leg, iso, &leg_q(q, leg));
+        let other = self.leg_segments(leg ^ 2, iso, &leg_q(q, leg ^ 2));
+        Self::segments_collision(terrain, leg, &segs, &other, planted, c)
+    }
+
+    /// [`PlanModel::leg_collision`] on the leg's link segments (`segs`) and those of the
+    /// leg on the same side (`other`), as [`PlanModel::leg_segments`] gives them.
+    fn segments_collision(
+        terrain: &Terrain,
+        leg: usize,
+        segs: &[(Vector3<f64>, Vector3<f64>, f64); 3],
+        other: &[(Vector3<f64>, Vector3<f64>, f64); 3],
+        planted: bool,
+        c: &Clearances,
+    ) -> Option<Collision> {
         for (i, (a, b, r)) in segs.iter().enumerate() {
             let need = if i < 2 {
                 r + c.link
@@ -617,13 +632,13 @@ impl PlanModel {
                 });
             }
         }
-        let other = leg ^ 2;
-        let (oa, ob, _) = self.leg_segments(other, iso, &leg_q(q, other))[2];
-        if segment_gap(&segs[2].0, &segs[2].1, &oa, &ob) < 2.0 * self.track_r + 0.01 {
+        let other_leg = leg ^ 2;
+        let (oa, ob, track_r) = other[2];
+        if segment_gap(&segs[2].0, &segs[2].1, &oa, &ob) < 2.0 * track_r + 0.01 {
             let (f, r) = if Self::is_front(leg) {
-                (leg, other)
+                (leg, other_leg)
             } else {
-                (other, leg)
+                (other_leg, leg)
             };
             return Some(Collision::Tracks(f, r));
         }

@@ -32,6 +32,47 @@ type EdgeRecord = (Motion, f64, f64);
 /// candidate edges.
 type Nearest = (f64, Key, BTreeMap<&'static str, usize>);
 
+/// A body pose and the placements and knee branches it stands over, exactly (micrometres,
+/// microradians, tilt indices): the key of the checks that depend on nothing else, cached
+/// across the stances that share them (a stance's placements recur under many body poses,
+/// and its lift poses lie on the same lattice of body shifts).
+/// The placements are numbered as they are first met (`Planner::place_ids`), to keep the
+/// key small.
+type PoseKey = (u32, [bool; 4], [i32; 4]);
+
+/// A body pose over four planted tracks, checked: the joint angles reaching them, the
+/// centre of mass, and what collides there (`None`: clear).
+struct PoseCheck {
+    q: [f64; N_JOINTS],
+    com: Vector3<f64>,
+    collision: Option<Collision>,
+}
+
+/// What a step from a lift pose to a placement needs of that pose and placement alone
+/// ([`Planner::step_core`]): the landing's joint angles, the swing, its duration (s), the
+/// heat rates (W) of holding the lift pose on four and on three tracks and of the landed
+/// stance.
+struct StepCore {
+    q_land: [f64; N_JOINTS],
+    swing: Vec<[f64; N_JOINTS]>,
+    lift: f64,
+    t_path: f64,
+    h4: f64,
+    h3: f64,
+    h4b: f64,
+}
+
+/// A step's core, or the check that failed it (`None`: none worth reporting, see
+/// [`Planner::step`]).
+type StepResult = Result<std::rc::Rc<StepCore>, Option<&'static str>>;
+
+/// A step's cache key: the lift pose, the leg, its new placement ([`Planner::place_key`])
+/// and whether it flips its knee.
+type StepKey = (PoseKey, usize, (i64, i8), bool);
+/// A lift pose's holding heat rates on four tracks and on the three that stay down (W), or
+/// `None` when no contact forces within the torque limits hold it.
+type HeatCache = HashMap<(PoseKey, usize), Option<(f64, f64)>>;
+
 /// Most steps kept per leg and stance (see [`Planner::successors`]).
 const STEPS_PER_LEG: usize = 3;
 /// Most back steps kept per leg and stance.
@@ -55,14 +96,11 @@ const LIFT_HEIGHT_SPREAD_M: f64 = 0.05;
 /// Most body poses tried for them.
 const MAX_LIFT_CHECKS: usize = 1500;
 
-/// A body pose from which a leg can lift: the joint targets there, and (solved when a step
-/// first uses it) the heat rates of holding it on four tracks and on the three that stay down
-/// (W), or `None` when no contact forces within the torque limits hold it.
+/// A body pose from which a leg can lift, and the joint targets there.
 #[derive(Clone, Debug)]
 struct LiftPose {
     body: BodyPose,
     q_shift: [f64; N_JOINTS],
-    heat: std::cell::OnceCell<Option<(f64, f64)>>,
 }
 
 /// A swing's joint targets ([`Planner::swing`]), whether the track may touch the terrain
@@ -260,6 +298,10 @@ pub struct Planner<'t> {
     nodes: RefCell<HashMap<Key, StanceNode>>,
     edges: RefCell<HashMap<(Key, Key), EdgeRecord>>,
     tally: RefCell<BTreeMap<&'static str, usize>>,
+    poses: RefCell<HashMap<PoseKey, Option<std::rc::Rc<PoseCheck>>>>,
+    steps: RefCell<HashMap<StepKey, StepResult>>,
+    heats: RefCell<HeatCache>,
+    place_ids: RefCell<HashMap<[(i64, i8); 4], u32>>,
     /// Print each expansion and why its steps failed (`CRICKET_PLAN_DEBUG`, for tuning).
     pub debug: bool,
 }
@@ -301,6 +343,10 @@ impl<'t> Planner<'t> {
             nodes: RefCell::new(HashMap::new()),
             edges: RefCell::new(HashMap::new()),
             tally: RefCell::new(BTreeMap::new()),
+            poses: RefCell::new(HashMap::new()),
+            steps: RefCell::new(HashMap::new()),
+            heats: RefCell::new(HashMap::new()),
+            place_ids: RefCell::new(HashMap::new()),
             debug: std::env::var_os("CRICKET_PLAN_DEBUG").is_some(),
         }
     }
@@ -474,6 +520,49 @@ impl<'t> Planner<'t> {
             q[leg * 4..leg * 4 + 4].copy_from_slice(&ql);
         }
         Some(q)
+    }
+
+    /// A placement's exact identity: its tip x (µm) and tilt index (a placement is made
+    /// from these alone, [`Planner::place`]).
+    fn place_key(&self, p: &Placement) -> (i64, i8) {
+        ((p.tip.x * 1e6).round() as i64, self.tilt_index(p.tilt))
+    }
+
+    fn pose_key(&self, place: &[Placement; 4], flipped: [bool; 4], body: &BodyPose) -> PoseKey {
+        let um = |v: f64| (v * 1e6).round() as i32;
+        let places: [(i64, i8); 4] = std::array::from_fn(|l| self.place_key(&place[l]));
+        let mut ids = self.place_ids.borrow_mut();
+        let next = ids.len() as u32;
+        let id = *ids.entry(places).or_insert(next);
+        (
+            id,
+            flipped,
+            [um(body.x), um(body.y), um(body.z), um(body.pitch)],
+        )
+    }
+
+    /// `body` over the four placements, checked ([`PoseCheck`]; `None` when a leg cannot
+    /// reach its track), cached.
+    fn pose_check(
+        &self,
+        place: &[Placement; 4],
+        flipped: [bool; 4],
+        body: &BodyPose,
+    ) -> Option<std::rc::Rc<PoseCheck>> {
+        let key = self.pose_key(place, flipped, body);
+        if let Some(c) = self.poses.borrow().get(&key) {
+            return c.clone();
+        }
+        let all: [&Placement; 4] = [0, 1, 2, 3].map(|l| &place[l]);
+        let check = self.all_ik(body, &all, flipped).map(|q| {
+            std::rc::Rc::new(PoseCheck {
+                q,
+                com: self.model.com(body, &q),
+                collision: self.collision(body, &q, [true; 4], AIR_CLEARANCE_M),
+            })
+        });
+        self.poses.borrow_mut().insert(key, check.clone());
+        check
     }
 
     fn with_leg(q: &[f64; N_JOINTS], leg: usize, ql: &[f64; 4]) -> [f64; N_JOINTS] {
@@ -816,15 +905,15 @@ impl<'t> Planner<'t> {
                         z: z_line + dz,
                         pitch,
                     };
-                    let Some(q_shift) = self.all_ik(&body, &before, n.flipped) else {
+                    let Some(check) = self.pose_check(&n.place, n.flipped, &body) else {
                         continue;
                     };
-                    if PlanModel::margin(&self.model.com(&body, &q_shift), &three) < need {
+                    let q_shift = check.q;
+                    if PlanModel::margin(&check.com, &three) < need {
                         first_fail = "margin";
                         continue;
                     }
-                    if let Some(what) = self.collision(&body, &q_shift, [true; 4], AIR_CLEARANCE_M)
-                    {
+                    if let Some(what) = check.collision {
                         if self.debug {
                             eprintln!("      lift pose {body:.2?}: {what}");
                         }
@@ -843,11 +932,7 @@ impl<'t> Planner<'t> {
                         first_fail = "clearance";
                         continue;
                     }
-                    out.push(LiftPose {
-                        body,
-                        q_shift,
-                        heat: std::cell::OnceCell::new(),
-                    });
+                    out.push(LiftPose { body, q_shift });
                     kept_dz.push(dz);
                     if kept_dz.len() >= LIFT_HEIGHTS {
                         continue 'shift;
@@ -872,128 +957,60 @@ impl<'t> Planner<'t> {
         flip: bool,
         poses: &[LiftPose],
     ) -> Result<Edge, &'static str> {
-        let p = &self.params;
-        let need = p.min_margin_m + p.lift_margin_m;
         let com0 = self.model.com(&n.body, &n.q);
         let mut first_fail = "reach";
         let mut flipped = n.flipped;
         flipped[leg] ^= flip;
-        let mut three: [Option<&Placement>; 4] = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
-        three[leg] = None;
-        let mut after: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
-        after[leg] = to;
         for lp in poses {
-            let body = lp.body;
-            let Some(ql) = self
-                .model
-                .leg_ik(leg, &body, &to.tip, &to.wrist, flipped[leg])
-            else {
-                continue;
-            };
-            let q_land = Self::with_leg(&lp.q_shift, leg, &ql);
-            if PlanModel::margin(&self.model.com(&body, &q_land), &three) < need {
-                first_fail = "margin";
-                continue;
-            }
-            if !self.clear(&body, &q_land, [true; 4]) {
-                first_fail = "clearance";
-                continue;
-            }
-            // The swing: the track carried at its own pitch, else lifted leading end up.
-            let mut found = None;
-            for &pitch in &SWING_PITCHES_RAD {
-                match self.swing(
-                    &body,
-                    &lp.q_shift,
-                    leg,
-                    &n.place[leg],
-                    to,
-                    n.flipped[leg],
-                    flip,
-                    pitch,
-                ) {
-                    Ok(s) => {
-                        found = Some(s);
-                        break;
-                    }
-                    Err(e) => {
-                        if self.debug {
-                            eprintln!("      lift pose {body:.3?}, swing pitch {pitch}: {e}");
-                        }
-                        // A pitch too steep for the lift is no reason: the level swing's is.
-                        if e != "swing pitch" {
-                            first_fail = e;
-                        }
-                    }
+            let key = (
+                self.pose_key(&n.place, n.flipped, &lp.body),
+                leg,
+                self.place_key(to),
+                flip,
+            );
+            let cached = self.steps.borrow().get(&key).cloned();
+            let core = match cached {
+                Some(c) => c,
+                None => {
+                    let c = self.step_core(n, leg, to, flip, lp).map(std::rc::Rc::new);
+                    self.steps.borrow_mut().insert(key, c.clone());
+                    c
                 }
-            }
-            let Some(sw) = found else {
-                continue;
             };
-            let (swing, lift) = (&sw.waypoints, sw.lift);
-            // Margins along the swing (the leg's mass moves the COM).
-            if swing[..swing.len() - 1]
-                .iter()
-                .any(|qs| PlanModel::margin(&self.model.com(&body, qs), &three) < need)
-            {
-                first_fail = "margin";
-                continue;
-            }
-            // The holding forces of the lift pose (solved once, when a step first uses it).
-            let heat = lp.heat.get_or_init(|| {
-                let four = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
-                let h4 =
-                    self.model
-                        .holding(&body, &lp.q_shift, &four, self.friction, p.min_normal_n)?;
-                let h3 = self.model.holding(
-                    &body,
-                    &lp.q_shift,
-                    &three,
-                    self.friction,
-                    p.min_normal_n,
-                )?;
-                Some((h4.0, h3.0))
-            });
-            let Some((h4, h3)) = *heat else {
-                first_fail = "equilibrium";
-                continue;
-            };
-            let t_path = match self.swing_path(&body, &lp.q_shift, leg, &sw) {
-                Ok(t) => t,
+            let core = match core {
+                Ok(c) => c,
                 Err(e) => {
-                    first_fail = e;
+                    if let Some(e) = e {
+                        first_fail = e;
+                    }
                     continue;
                 }
             };
-            let four_b = after.map(Some);
-            let Some((h4b, _)) =
-                self.model
-                    .holding(&body, &q_land, &four_b, self.friction, p.min_normal_n)
-            else {
-                first_fail = "equilibrium";
-                continue;
-            };
+            let body = lp.body;
             // Energy: holding heat over each move's duration, plus positive work.
             let t_shift =
                 PlanModel::move_time(&n.q, &lp.q_shift, self.max_acc, 0.05) + self.settle_s;
-            let t_swing = t_path + self.settle_s;
+            let t_swing = core.t_path + self.settle_s;
             let com_b = self.model.com(&body, &lp.q_shift);
             let weight = self.model.mass * self.model.g;
             let leg_share = self.model.leg_mass(leg) / self.model.mass;
-            let lift_work = (com_b.z - com0.z).max(0.0) * weight + leg_share * weight * lift * 0.6;
-            let energy = 0.5 * (n.heat_w + h4) * t_shift + h3 * t_swing + lift_work;
+            let lift_work =
+                (com_b.z - com0.z).max(0.0) * weight + leg_share * weight * core.lift * 0.6;
+            let energy = 0.5 * (n.heat_w + core.h4) * t_shift + core.h3 * t_swing + lift_work;
+            let mut place = n.place.clone();
+            place[leg] = to.clone();
             let to_node = StanceNode {
-                place: std::array::from_fn(|l| after[l].clone()),
+                place,
                 body,
-                q: q_land,
-                heat_w: h4b,
+                q: core.q_land,
+                heat_w: core.h4b,
                 flipped,
             };
             return Ok(Edge {
                 motion: Motion::Step {
                     leg,
                     shift: lp.q_shift,
-                    swing: sw.waypoints,
+                    swing: core.swing.clone(),
                 },
                 energy_j: energy,
                 duration_s: t_shift + t_swing,
@@ -1002,6 +1019,112 @@ impl<'t> Planner<'t> {
         }
         self.fail(first_fail);
         Err(first_fail)
+    }
+
+    /// What the step of [`Planner::step`] from lift pose `lp` needs of that pose and `to`
+    /// alone (cached there, so stances sharing placements and lift poses check it once),
+    /// or the check that failed (`None` when only a swing pitch too steep for the lift did).
+    fn step_core(
+        &self,
+        n: &StanceNode,
+        leg: usize,
+        to: &Placement,
+        flip: bool,
+        lp: &LiftPose,
+    ) -> Result<StepCore, Option<&'static str>> {
+        let p = &self.params;
+        let need = p.min_margin_m + p.lift_margin_m;
+        let mut flipped = n.flipped;
+        flipped[leg] ^= flip;
+        let mut three: [Option<&Placement>; 4] = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
+        three[leg] = None;
+        let mut after: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
+        after[leg] = to;
+        let body = lp.body;
+        let ql = self
+            .model
+            .leg_ik(leg, &body, &to.tip, &to.wrist, flipped[leg])
+            .ok_or(None)?;
+        let q_land = Self::with_leg(&lp.q_shift, leg, &ql);
+        if PlanModel::margin(&self.model.com(&body, &q_land), &three) < need {
+            return Err(Some("margin"));
+        }
+        if !self.clear(&body, &q_land, [true; 4]) {
+            return Err(Some("clearance"));
+        }
+        // The swing: the track carried at its own pitch, else lifted leading end up.
+        let mut fail = None;
+        let mut found = None;
+        for &pitch in &SWING_PITCHES_RAD {
+            match self.swing(
+                &body,
+                &lp.q_shift,
+                leg,
+                &n.place[leg],
+                to,
+                n.flipped[leg],
+                flip,
+                pitch,
+            ) {
+                Ok(s) => {
+                    found = Some(s);
+                    break;
+                }
+                Err(e) => {
+                    if self.debug {
+                        eprintln!("      lift pose {body:.3?}, swing pitch {pitch}: {e}");
+                    }
+                    // A pitch too steep for the lift is no reason: the level swing's is.
+                    if e != "swing pitch" {
+                        fail = Some(e);
+                    }
+                }
+            }
+        }
+        let sw = found.ok_or(fail)?;
+        // Margins along the swing (the leg's mass moves the COM).
+        if sw.waypoints[..sw.waypoints.len() - 1]
+            .iter()
+            .any(|qs| PlanModel::margin(&self.model.com(&body, qs), &three) < need)
+        {
+            return Err(Some("margin"));
+        }
+        // The holding forces of the lift pose on four tracks and on three (once per pose).
+        let heat_key = (self.pose_key(&n.place, n.flipped, &body), leg);
+        let cached = self.heats.borrow().get(&heat_key).copied();
+        let heat = cached.unwrap_or_else(|| {
+            let four = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
+            let h = self
+                .model
+                .holding(&body, &lp.q_shift, &four, self.friction, p.min_normal_n)
+                .and_then(|(h4, _)| {
+                    self.model
+                        .holding(&body, &lp.q_shift, &three, self.friction, p.min_normal_n)
+                        .map(|(h3, _)| (h4, h3))
+                });
+            self.heats.borrow_mut().insert(heat_key, h);
+            h
+        });
+        let Some((h4, h3)) = heat else {
+            return Err(Some("equilibrium"));
+        };
+        let t_path = self
+            .swing_path(&body, &lp.q_shift, leg, &sw)
+            .map_err(Some)?;
+        let four_b = after.map(Some);
+        let (h4b, _) = self
+            .model
+            .holding(&body, &q_land, &four_b, self.friction, p.min_normal_n)
+            .ok_or(Some("equilibrium"))?;
+        Ok(StepCore {
+            q_land,
+            lift: sw.lift,
+            swing: sw.waypoints,
+            t_path,
+            h4,
+            h3,
+            h4b,
+        })
     }
 
     fn slide(&self, n: &StanceNode, leg: usize, dx: f64) -> Option<Edge> {
@@ -1298,6 +1421,10 @@ impl<'t> Planner<'t> {
         let t0 = Instant::now();
         self.nodes.borrow_mut().clear();
         self.edges.borrow_mut().clear();
+        self.poses.borrow_mut().clear();
+        self.steps.borrow_mut().clear();
+        self.heats.borrow_mut().clear();
+        self.place_ids.borrow_mut().clear();
         let k0 = self.key(start);
         self.nodes.borrow_mut().insert(k0, start.clone());
         let expansions = RefCell::new(0usize);
