@@ -6,12 +6,14 @@
 //! tilts (rad); `PLAN_FROM_LOOP=N` plans from the state the rule-based
 //! gait leaves when its N-th movement loop (one leg's step) is about to begin, as measured in
 //! the simulation; `PLAN_STANCES=1` prints the stance each motion ends in;
+//! `PLAN_GOAL="x x x x t t t t z z z z"` plans to the stance with those tips x, tilts (rad)
+//! and levels (m), each track within 5 cm and 0.05 rad, instead of the goal level;
 //! `CRICKET_GYM_CONFIG_DIR` another configs/).
 use cricket_env::error::Error;
 use cricket_env::locomotion::climb::{stairs_climb_setup, Climber, SETTLE_STEPS};
 use cricket_env::locomotion::planner::execute::SearchClimber;
 use cricket_env::locomotion::planner::model::BodyPose;
-use cricket_env::locomotion::planner::search::Goal;
+use cricket_env::locomotion::planner::search::{Goal, StanceGoal};
 use cricket_env::locomotion::stance::StopAtLoop;
 use cricket_env::physics::terrain::StairsSpec;
 fn main() {
@@ -46,7 +48,8 @@ fn main() {
         }
         let c = SearchClimber::new(&mut sim, g, top, edge).unwrap();
         let t = std::time::Instant::now();
-        let planned = match std::env::var("PLAN_START") {
+        let planner = c.planner();
+        let start = match std::env::var("PLAN_START") {
             Ok(v) => {
                 let a: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
                 assert!(
@@ -54,7 +57,6 @@ fn main() {
                     "PLAN_START takes 7 or 11 numbers, got {v:?}"
                 );
                 let flipped = std::array::from_fn(|l| a.get(7 + l).is_some_and(|&f| f != 0.0));
-                let planner = c.planner();
                 let body = BodyPose {
                     x: a[4],
                     y: 0.0,
@@ -66,21 +68,38 @@ fn main() {
                     .map(|v| v.split_whitespace().map(|x| x.parse().unwrap()).collect())
                     .unwrap_or_else(|_| vec![0.0; 4]);
                 let tilts = [tilts[0], tilts[1], tilts[2], tilts[3]];
-                match planner.stance_from([a[0], a[1], a[2], a[3]], tilts, flipped, body) {
-                    Ok(start) => planner
-                        .plan(
-                            &start,
-                            &Goal {
-                                level: top,
-                                edge_x: edge,
-                            },
-                        )
-                        .map_err(|e| e.to_string()),
-                    Err(e) => Err(format!("the start stance: {e}")),
-                }
+                planner
+                    .stance_from([a[0], a[1], a[2], a[3]], tilts, flipped, body)
+                    .map_err(|e| format!("the start stance: {e}"))
             }
-            Err(_) => c.plan().map_err(|e| e.to_string()),
+            Err(_) => c.measured_stance(&planner).map_err(|e| e.to_string()),
         };
+        let planned = start.and_then(|start| match std::env::var("PLAN_GOAL") {
+            // PLAN_GOAL="4 tips x, 4 tilts, 4 levels": plan to that stance instead.
+            Ok(v) => {
+                let a: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                assert!(a.len() == 12, "PLAN_GOAL takes 12 numbers, got {v:?}");
+                let goal = StanceGoal {
+                    tips_x: [a[0], a[1], a[2], a[3]],
+                    tilts: [a[4], a[5], a[6], a[7]],
+                    levels: [a[8], a[9], a[10], a[11]],
+                    tol_x_m: 0.05,
+                    tol_tilt_rad: 0.05,
+                };
+                planner
+                    .plan_to_stance(&start, &goal)
+                    .map_err(|e| e.to_string())
+            }
+            Err(_) => planner
+                .plan(
+                    &start,
+                    &Goal {
+                        level: top,
+                        edge_x: edge,
+                    },
+                )
+                .map_err(|e| e.to_string()),
+        });
         match planned {
             Ok(p) => {
                 println!(

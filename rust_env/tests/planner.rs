@@ -7,7 +7,7 @@ use common::{robot_config, sim_config, CONFIG_DIR};
 use cricket_env::locomotion::climb::SETTLE_STEPS;
 use cricket_env::locomotion::params::GaitParams;
 use cricket_env::locomotion::planner::model::{BodyPose, PlanModel};
-use cricket_env::locomotion::planner::search::{Goal, Motion, Planner, StanceNode};
+use cricket_env::locomotion::planner::search::{Goal, Motion, Planner, StanceGoal, StanceNode};
 use cricket_env::physics::sim::UrdfModel;
 use cricket_env::physics::terrain::{StairsSpec, Terrain};
 use cricket_env::robot::kinematics::LEG_NAMES;
@@ -172,6 +172,48 @@ fn a_plan_on_flat_ground_rolls_and_is_the_same_every_time() {
             .collect::<Vec<_>>()
     };
     assert_eq!(names(&a), names(&b));
+}
+
+#[test]
+fn a_stance_goal_is_planned_to_and_a_track_re_tilts_where_it_stands() {
+    let g = gait();
+    let m = model(&g);
+    let t = Terrain::flat(0.8);
+    let p = planner(&m, &t, &g);
+    let start = posture_stance(&p, 0.0, g.press_m);
+    let tips = start.place.clone().map(|pl| pl.tip.x);
+    // The rear-left track tilted 0.4 rad where it stands, the others where they are.
+    let goal = StanceGoal {
+        tips_x: tips,
+        tilts: [0.0, 0.0, 0.4, 0.0],
+        levels: [0.0; 4],
+        tol_x_m: 0.05,
+        tol_tilt_rad: 0.05,
+    };
+    assert!(!goal.reached(&start));
+    let plan = p.plan_to_stance(&start, &goal).expect("a plan");
+    let end = &plan.edges.last().expect("motions").to;
+    assert!(goal.reached(end), "{}", p.describe(end));
+    assert!((end.place[2].tilt - 0.4).abs() < 1e-9);
+    assert!((end.place[2].tip.x - tips[2]).abs() < 0.05);
+    assert!(plan
+        .edges
+        .iter()
+        .any(|e| matches!(e.motion, Motion::Step { leg: 2, .. })));
+    // The level goal is not a stance goal: the same planner still rolls to it.
+    let rolled = p
+        .plan(
+            &start,
+            &Goal {
+                level: 0.0,
+                edge_x: 1.0,
+            },
+        )
+        .expect("a plan");
+    assert!(rolled
+        .edges
+        .iter()
+        .all(|e| matches!(e.motion, Motion::Roll { .. })));
 }
 
 #[test]

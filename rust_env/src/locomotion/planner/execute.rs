@@ -143,7 +143,7 @@ impl<'a> SearchClimber<'a> {
     }
 
     /// The measured stance, snapped to the planner's placements.
-    fn measured_stance(&self, planner: &Planner) -> Result<StanceNode> {
+    pub fn measured_stance(&self, planner: &Planner) -> Result<StanceNode> {
         let body = body_pose_of(self.r.sim.state());
         let (tips, wrists) = self.measured_tracks();
         let tilts = std::array::from_fn(|l| {

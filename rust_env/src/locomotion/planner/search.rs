@@ -73,10 +73,26 @@ type StepKey = (PoseKey, usize, (i64, i8), bool);
 /// `None` when no contact forces within the torque limits hold it.
 type HeatCache = HashMap<(PoseKey, usize), Option<(f64, f64)>>;
 
+/// Most entries a cache of the search holds: a full one is emptied and fills again (about
+/// 0.2 kB an entry; the checks are deterministic, so this changes the planning time only,
+/// up to the micrometre its keys round to).
+const CACHE_ENTRIES: usize = 500_000;
+
+/// `map[key] = value`, emptying `map` first when it holds [`CACHE_ENTRIES`].
+fn cache_insert<K: std::hash::Hash + Eq, V>(map: &RefCell<HashMap<K, V>>, key: K, value: V) {
+    let mut m = map.borrow_mut();
+    if m.len() >= CACHE_ENTRIES {
+        m.clear();
+    }
+    m.insert(key, value);
+}
+
 /// Most steps kept per leg and stance (see [`Planner::successors`]).
 const STEPS_PER_LEG: usize = 3;
 /// Most back steps kept per leg and stance.
 const BACK_STEPS_PER_LEG: usize = 2;
+/// Most steps in place to another tilt kept per leg and stance.
+const RETILTS_PER_LEG: usize = 2;
 /// Least spacing of the steps kept (m).
 const STEP_SPREAD_M: f64 = 0.1;
 
@@ -269,6 +285,55 @@ pub struct Goal {
     /// The x of the last edge before it (m).
     pub edge_x: f64,
 }
+
+/// A stance a search may end at instead of a goal level ([`Planner::plan_to_stance`]):
+/// each track's tip x (m), tilt (rad) and level (m), within `tol_x_m` and `tol_tilt_rad`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StanceGoal {
+    /// Each track's tip x (m; fl, fr, rl, rr).
+    pub tips_x: [f64; 4],
+    /// Each track's tilt (rad).
+    pub tilts: [f64; 4],
+    /// The level each track rests on (m).
+    pub levels: [f64; 4],
+    /// How far a tip may be from its goal (m).
+    pub tol_x_m: f64,
+    /// How far a tilt may be from its goal (rad).
+    pub tol_tilt_rad: f64,
+}
+
+impl StanceGoal {
+    /// Whether every track of `n` is within the tolerances of its goal placement.
+    pub fn reached(&self, n: &StanceNode) -> bool {
+        (0..4).all(|l| {
+            let p = &n.place[l];
+            (p.tip.x - self.tips_x[l]).abs() < self.tol_x_m
+                && (p.tilt - self.tilts[l]).abs() < self.tol_tilt_rad
+                && (p.level - self.levels[l]).abs() < 2.0 * LEVEL_TOL_M
+        })
+    }
+
+    /// The goal level's heuristic carried over ([`Planner::heuristic`]): a swing
+    /// (`heuristic_step_j`) for each track on another level, and for each track
+    /// `HEURISTIC_J_PER_M` per metre of its tip's distance, `HEURISTIC_J_PER_RAD` per radian
+    /// of its tilt's.
+    fn heuristic(&self, n: &StanceNode, p: &PlannerParams) -> f64 {
+        (0..4)
+            .map(|l| {
+                let pl = &n.place[l];
+                let off = (pl.level - self.levels[l]).abs() >= 2.0 * LEVEL_TOL_M;
+                f64::from(u8::from(off)) * p.heuristic_step_j[l]
+                    + HEURISTIC_J_PER_M * (pl.tip.x - self.tips_x[l]).abs()
+                    + HEURISTIC_J_PER_RAD * (pl.tilt - self.tilts[l]).abs()
+            })
+            .sum()
+    }
+}
+
+/// A stance goal's heuristic energy per radian a track's tilt is off its goal (J/rad;
+/// ASSUMPTION, search guidance: with it the search from the start of a 2 h_t climb reaches
+/// the rule-based gait's stance before its rear lifts, docs/results/README.md).
+const HEURISTIC_J_PER_RAD: f64 = 20.0;
 
 /// The heuristic's energy per metre a track's contacts still travel (J/m).
 const HEURISTIC_J_PER_M: f64 = 25.0;
@@ -561,7 +626,7 @@ impl<'t> Planner<'t> {
                 collision: self.collision(body, &q, [true; 4], AIR_CLEARANCE_M),
             })
         });
-        self.poses.borrow_mut().insert(key, check.clone());
+        cache_insert(&self.poses, key, check.clone());
         check
     }
 
@@ -973,7 +1038,7 @@ impl<'t> Planner<'t> {
                 Some(c) => c,
                 None => {
                     let c = self.step_core(n, leg, to, flip, lp).map(std::rc::Rc::new);
-                    self.steps.borrow_mut().insert(key, c.clone());
+                    cache_insert(&self.steps, key, c.clone());
                     c
                 }
             };
@@ -1102,7 +1167,7 @@ impl<'t> Planner<'t> {
                         .holding(&body, &lp.q_shift, &three, self.friction, p.min_normal_n)
                         .map(|(h3, _)| (h4, h3))
                 });
-            self.heats.borrow_mut().insert(heat_key, h);
+            cache_insert(&self.heats, heat_key, h);
             h
         });
         let Some((h4, h3)) = heat else {
@@ -1369,6 +1434,31 @@ impl<'t> Planner<'t> {
                     }
                 }
             }
+            // The track lifted and put back where its tip is at another tilt: how a rear
+            // track comes to lean against the riser it is to step up (the rule-based gait's
+            // stance before its rear lifts at 2 h_t has them at 0.4 rad, and from 0.3 rad no
+            // rear lift plans: docs/results/README.md).
+            let now = n.place[leg].tilt;
+            let mut kept = 0;
+            for &tilt in &p.tilts_rad {
+                if kept >= RETILTS_PER_LEG || (tilt - now).abs() < 0.05 {
+                    continue;
+                }
+                let Some(to) = self.place(leg, x0, tilt) else {
+                    continue;
+                };
+                match self.step(n, leg, &to, false, &poses) {
+                    Ok(e) => {
+                        out.push(e);
+                        kept += 1;
+                    }
+                    Err(why) if self.debug => eprintln!(
+                        "    {} re-tilted to {tilt:.1} at x {x0:.2}: {why}",
+                        LEG_NAMES[leg]
+                    ),
+                    Err(_) => {}
+                }
+            }
             // A knee flip in place: the track lifted and put back on the other branch.
             if flips {
                 self.steps_to(n, leg, x0, &poses, true, &mut out);
@@ -1418,6 +1508,30 @@ impl<'t> Planner<'t> {
 
     /// Search for the plan of least cost from `start` to `goal`.
     pub fn plan(&self, start: &StanceNode, goal: &Goal) -> Result<Plan, NoPlan> {
+        self.search(
+            start,
+            |n| self.at_goal(n, goal),
+            |n| self.heuristic(n, goal),
+        )
+    }
+
+    /// Search for the plan of least cost from `start` to a stance near `goal` (each track
+    /// within its tolerances of the goal's placement): a waypoint of a longer climb.
+    pub fn plan_to_stance(&self, start: &StanceNode, goal: &StanceGoal) -> Result<Plan, NoPlan> {
+        self.search(
+            start,
+            |n| goal.reached(n),
+            |n| goal.heuristic(n, &self.params),
+        )
+    }
+
+    /// Weighted A* from `start` until a stance satisfies `at_goal`, guided by `heuristic` (J).
+    fn search(
+        &self,
+        start: &StanceNode,
+        at_goal: impl Fn(&StanceNode) -> bool,
+        heuristic: impl Fn(&StanceNode) -> f64,
+    ) -> Result<Plan, NoPlan> {
         let t0 = Instant::now();
         self.nodes.borrow_mut().clear();
         self.edges.borrow_mut().clear();
@@ -1442,7 +1556,7 @@ impl<'t> Planner<'t> {
                 *e += 1;
                 let n = self.nodes.borrow()[k].clone();
                 self.tally.borrow_mut().clear();
-                let h = self.heuristic(&n, goal);
+                let h = heuristic(&n);
                 if self.debug {
                     eprintln!("expand {}: h {h:.1}: {}", *e, self.describe(&n));
                 }
@@ -1475,9 +1589,9 @@ impl<'t> Planner<'t> {
             },
             |k| {
                 let n = &self.nodes.borrow()[k];
-                (w * self.heuristic(n, goal) * 1000.0) as u64
+                (w * heuristic(n) * 1000.0) as u64
             },
-            |k| self.at_goal(&self.nodes.borrow()[k], goal),
+            |k| at_goal(&self.nodes.borrow()[k]),
         );
         let expansions = *expansions.borrow();
         let Some((path, _)) = result else {
