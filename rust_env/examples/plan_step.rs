@@ -7,7 +7,9 @@
 //! gait leaves when its N-th movement loop (one leg's step) is about to begin, as measured in
 //! the simulation; `PLAN_STANCES=1` prints the stance each motion ends in;
 //! `PLAN_GOAL="x x x x t t t t z z z z"` plans to the stance with those tips x, tilts (rad)
-//! and levels (m), each track within 5 cm and 0.05 rad, instead of the goal level;
+//! and levels (m), each track within 5 cm and 0.05 rad, instead of the goal level, and
+//! `PLAN_VIA` (the same numbers) plans through that stance to the goal level and carries the
+//! plan out in the simulation, printing each motion's predicted and measured energy;
 //! `CRICKET_GYM_CONFIG_DIR` another configs/).
 use cricket_env::error::Error;
 use cricket_env::locomotion::climb::{stairs_climb_setup, Climber, SETTLE_STEPS};
@@ -46,8 +48,41 @@ fn main() {
                 other => eprintln!("rule-based gait ended before that loop: {other:?}"),
             }
         }
-        let c = SearchClimber::new(&mut sim, g, top, edge).unwrap();
+        let mut c = SearchClimber::new(&mut sim, g, top, edge).unwrap();
         let t = std::time::Instant::now();
+        if let Ok(v) = std::env::var("PLAN_VIA") {
+            // Plan through that stance to the goal level and carry the plan out.
+            c.via = Some(stance_goal("PLAN_VIA", &v));
+            let result = c.climb();
+            for m in &c.stats.records {
+                println!(
+                    "  {:<18} predicted {:6.1} J {:5.2} s, measured {:6.1} J {:5.2} s, margin {:.3} m",
+                    m.motion, m.predicted_j, m.predicted_s, m.measured_j, m.measured_s, m.min_margin_m
+                );
+            }
+            let measured: f64 = c.stats.records.iter().map(|m| m.measured_j).sum();
+            let seconds: f64 = c.stats.records.iter().map(|m| m.measured_s).sum();
+            let margin = c
+                .stats
+                .records
+                .iter()
+                .map(|m| m.min_margin_m)
+                .fold(f64::INFINITY, f64::min);
+            println!(
+                "rise {rise} via: {}; {} motions in {seconds:.1} s, least margin {margin:.3} m, \
+                 predicted {:.1} J, measured {:.1} J, {} plans, {} expansions, planning \
+                 {:.1} s; off the goal: {}",
+                result.map_or_else(|e| e.to_string(), |_| "climbed".to_string()),
+                c.stats.motions,
+                c.stats.predicted_j,
+                measured,
+                c.stats.plans,
+                c.stats.expansions,
+                c.stats.planning_s,
+                c.off_goal().unwrap_or_else(|| "none".to_string())
+            );
+            continue;
+        }
         let planner = c.planner();
         let start = match std::env::var("PLAN_START") {
             Ok(v) => {
@@ -77,15 +112,7 @@ fn main() {
         let planned = start.and_then(|start| match std::env::var("PLAN_GOAL") {
             // PLAN_GOAL="4 tips x, 4 tilts, 4 levels": plan to that stance instead.
             Ok(v) => {
-                let a: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
-                assert!(a.len() == 12, "PLAN_GOAL takes 12 numbers, got {v:?}");
-                let goal = StanceGoal {
-                    tips_x: [a[0], a[1], a[2], a[3]],
-                    tilts: [a[4], a[5], a[6], a[7]],
-                    levels: [a[8], a[9], a[10], a[11]],
-                    tol_x_m: 0.05,
-                    tol_tilt_rad: 0.05,
-                };
+                let goal = stance_goal("PLAN_GOAL", &v);
                 planner
                     .plan_to_stance(&start, &goal)
                     .map_err(|e| e.to_string())
@@ -130,5 +157,19 @@ fn main() {
             }
             Err(e) => println!("rise {rise}: {e} ({:.2} s)", t.elapsed().as_secs_f64()),
         }
+    }
+}
+
+/// A stance goal from 12 numbers (4 tips x, 4 tilts, 4 levels), each track within 5 cm and
+/// 0.05 rad; `var` names the variable they came from.
+fn stance_goal(var: &str, v: &str) -> StanceGoal {
+    let a: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
+    assert!(a.len() == 12, "{var} takes 12 numbers, got {v:?}");
+    StanceGoal {
+        tips_x: [a[0], a[1], a[2], a[3]],
+        tilts: [a[4], a[5], a[6], a[7]],
+        levels: [a[8], a[9], a[10], a[11]],
+        tol_x_m: 0.05,
+        tol_tilt_rad: 0.05,
     }
 }

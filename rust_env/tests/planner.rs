@@ -373,6 +373,42 @@ fn walk_one_step(rise_ht: f64, descending: bool) -> (cricket_env::Simulation, Ga
 }
 
 #[test]
+fn a_two_track_height_step_is_climbed_through_the_stance_with_the_rear_tracks_on_the_riser() {
+    use cricket_env::locomotion::climb::stairs_climb_setup;
+    use cricket_env::locomotion::planner::execute::SearchClimber;
+    let stairs = StairsSpec {
+        rise_ht: 2.0,
+        ..StairsSpec::default()
+    };
+    let (mut sim, g) = stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
+    let q0 = sim.state().q_target;
+    for _ in 0..SETTLE_STEPS {
+        sim.step(&q0, &[0.0; 4]).expect("settle");
+    }
+    let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
+    let mut c = SearchClimber::new(&mut sim, g, top, edge).expect("climber");
+    // The rule-based gait's stance before its rear lifts: the front tracks on the tread, the
+    // rear ones leaning 0.4 rad against the riser (`PLAN_FROM_LOOP=3 ... plan_step -- 2`).
+    c.via = Some(StanceGoal {
+        tips_x: [1.42, 1.42, 0.69, 0.69],
+        tilts: [0.0, 0.0, 0.4, 0.4],
+        levels: [top, top, 0.0, 0.0],
+        tol_x_m: 0.05,
+        tol_tilt_rad: 0.05,
+    });
+    c.climb().expect("climbed");
+    assert!(c.off_goal().is_none(), "{:?}", c.off_goal());
+    for leg in LEG_NAMES {
+        let step = format!("step {leg}");
+        assert!(c.stats.log.contains(&step), "{leg} never steps");
+    }
+    assert_eq!(c.stats.records.len(), c.stats.motions);
+    for r in &c.stats.records {
+        assert!(r.min_margin_m > 0.0 && r.measured_j > 0.0, "{r:?}");
+    }
+}
+
+#[test]
 fn a_half_track_height_step_down_is_planned_and_descended_through_the_simulation() {
     walk_one_step(0.5, true);
 }

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use crate::error::{Error, Result};
 use crate::locomotion::params::GaitParams;
 use crate::locomotion::planner::model::{BodyPose, PlanModel};
-use crate::locomotion::planner::search::{Goal, Motion, Plan, Planner, StanceNode};
+use crate::locomotion::planner::search::{Goal, Motion, Plan, Planner, StanceGoal, StanceNode};
 use crate::locomotion::posture::{body_iso, leg_q};
 use crate::locomotion::stance::{MoveRunner, StepHook, TracePoint};
 use crate::locomotion::trajectory::{smoothstep, SMOOTHSTEP_PEAK};
@@ -60,6 +60,8 @@ pub struct SearchClimber<'a> {
     terrain: Terrain,
     goal: Goal,
     track_y: [f64; 4],
+    /// A stance the climb passes on its way to the goal level, if any ([`SearchClimber::plan`]).
+    pub via: Option<StanceGoal>,
     /// What the plans predicted and took.
     pub stats: PlanStats,
 }
@@ -106,6 +108,7 @@ impl<'a> SearchClimber<'a> {
                 edge_x,
             },
             track_y: [y0 + fy, y0 - fy, y0 + fy, y0 - fy],
+            via: None,
             gait,
             stats: PlanStats::default(),
         })
@@ -224,13 +227,29 @@ impl<'a> SearchClimber<'a> {
         Ok(())
     }
 
-    /// A plan from the measured stance to the goal, without carrying it out.
+    /// A plan from the measured stance to the goal, without carrying it out: through the
+    /// stance `via` when one is set and not yet reached (two searches, their motions in turn).
     pub fn plan(&self) -> Result<Plan> {
         let planner = self.planner();
         let start = self.measured_stance(&planner)?;
-        planner
-            .plan(&start, &self.goal)
-            .map_err(|e| Error::gait("climb", e.to_string()))
+        let fail =
+            |e: crate::locomotion::planner::search::NoPlan| Error::gait("climb", e.to_string());
+        let Some(via) = self.via.filter(|v| !v.reached(&start)) else {
+            return planner.plan(&start, &self.goal).map_err(fail);
+        };
+        let first = planner.plan_to_stance(&start, &via).map_err(fail)?;
+        let middle = first.edges.last().map_or(start.clone(), |e| e.to.clone());
+        let second = planner.plan(&middle, &self.goal).map_err(fail)?;
+        let mut edges = first.edges;
+        edges.extend(second.edges);
+        Ok(Plan {
+            start,
+            edges,
+            predicted_j: first.predicted_j + second.predicted_j,
+            duration_s: first.duration_s + second.duration_s,
+            expansions: first.expansions + second.expansions,
+            planning_s: first.planning_s + second.planning_s,
+        })
     }
 
     /// Plan from the measured stance and carry the plan out, re-planning when the robot
@@ -239,17 +258,7 @@ impl<'a> SearchClimber<'a> {
     pub fn climb(&mut self) -> Result<()> {
         let mut replans = 0;
         loop {
-            let plan: Plan = {
-                let planner = self.planner();
-                let start = self.measured_stance(&planner)?;
-                let out = planner.plan(&start, &self.goal);
-                match out {
-                    Ok(p) => p,
-                    Err(e) => {
-                        return Err(Error::gait("climb", e.to_string()));
-                    }
-                }
-            };
+            let plan: Plan = self.plan()?;
             self.stats.plans += 1;
             self.stats.planning_s += plan.planning_s;
             self.stats.expansions += plan.expansions;
