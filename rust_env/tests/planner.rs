@@ -320,6 +320,18 @@ fn a_climb_without_a_plan_ends_with_its_reason() {
     assert_eq!(rep.plan.expect("plan stats").motions, 0);
 }
 
+/// The robot on `stairs` (`configs/`), settled in its start posture: the simulation and
+/// the gait parameters.
+fn settled_step(stairs: StairsSpec) -> (cricket_env::Simulation, GaitParams) {
+    use cricket_env::locomotion::climb::stairs_climb_setup;
+    let (mut sim, g) = stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
+    let q0 = sim.state().q_target;
+    for _ in 0..SETTLE_STEPS {
+        sim.step(&q0, &[0.0; 4]).expect("settle");
+    }
+    (sim, g)
+}
+
 /// Plan and climb one step of `rise_ht` through the simulation, checking what every climb
 /// must give; the simulation at the end and its report.
 fn climb_one_step(rise_ht: f64) -> (cricket_env::Simulation, GaitParams) {
@@ -374,17 +386,12 @@ fn walk_one_step(rise_ht: f64, descending: bool) -> (cricket_env::Simulation, Ga
 
 #[test]
 fn a_two_track_height_step_is_climbed_through_the_stance_with_the_rear_tracks_on_the_riser() {
-    use cricket_env::locomotion::climb::stairs_climb_setup;
     use cricket_env::locomotion::planner::execute::SearchClimber;
     let stairs = StairsSpec {
         rise_ht: 2.0,
         ..StairsSpec::default()
     };
-    let (mut sim, g) = stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
-    let q0 = sim.state().q_target;
-    for _ in 0..SETTLE_STEPS {
-        sim.step(&q0, &[0.0; 4]).expect("settle");
-    }
+    let (mut sim, g) = settled_step(stairs);
     let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
     let mut c = SearchClimber::new(&mut sim, g, top, edge).expect("climber");
     // The rule-based gait's stance before its rear lifts: the front tracks on the tread, the
@@ -506,18 +513,14 @@ fn a_climber_off_its_goal_level_names_the_track_and_the_level() {
 fn plan_from_the_rule_based_pre_lift_state(
     rise_ht: f64,
 ) -> Result<cricket_env::locomotion::planner::search::Plan, cricket_env::Error> {
-    use cricket_env::locomotion::climb::{stairs_climb_setup, Climber};
+    use cricket_env::locomotion::climb::Climber;
     use cricket_env::locomotion::planner::execute::SearchClimber;
     use cricket_env::locomotion::stance::StopAtLoop;
     let stairs = StairsSpec {
         rise_ht,
         ..StairsSpec::default()
     };
-    let (mut sim, g) = stairs_climb_setup(std::path::Path::new(CONFIG_DIR), stairs).expect("setup");
-    let q0 = sim.state().q_target;
-    for _ in 0..SETTLE_STEPS {
-        sim.step(&q0, &[0.0; 4]).expect("settle");
-    }
+    let (mut sim, g) = settled_step(stairs);
     let (top, edge) = (sim.terrain().top_z_m, sim.terrain().goal_x_m);
     {
         let mut rules = Climber::with_top(&mut sim, g.clone(), top).expect("climber");
