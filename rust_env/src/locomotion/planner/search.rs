@@ -78,13 +78,23 @@ type HeatCache = HashMap<(PoseKey, usize), Option<(f64, f64)>>;
 /// up to the micrometre its keys round to).
 const CACHE_ENTRIES: usize = 500_000;
 
-/// `map[key] = value`, emptying `map` first when it holds [`CACHE_ENTRIES`].
-fn cache_insert<K: std::hash::Hash + Eq, V>(map: &RefCell<HashMap<K, V>>, key: K, value: V) {
+/// `map[key]`, computed by `f` (with `map` not borrowed) and kept when not there yet; a
+/// map holding [`CACHE_ENTRIES`] is emptied first.
+fn cached<K: std::hash::Hash + Eq, V: Clone>(
+    map: &RefCell<HashMap<K, V>>,
+    key: K,
+    f: impl FnOnce() -> V,
+) -> V {
+    if let Some(v) = map.borrow().get(&key) {
+        return v.clone();
+    }
+    let v = f();
     let mut m = map.borrow_mut();
     if m.len() >= CACHE_ENTRIES {
         m.clear();
     }
-    m.insert(key, value);
+    m.insert(key, v.clone());
+    v
 }
 
 /// Most steps kept per leg and stance (see [`Planner::successors`]).
@@ -112,11 +122,12 @@ const LIFT_HEIGHT_SPREAD_M: f64 = 0.05;
 /// Most body poses tried for them.
 const MAX_LIFT_CHECKS: usize = 1500;
 
-/// A body pose from which a leg can lift, and the joint targets there.
+/// A body pose from which a leg can lift, the joint targets and the centre of mass there.
 #[derive(Clone, Debug)]
 struct LiftPose {
     body: BodyPose,
     q_shift: [f64; N_JOINTS],
+    com: Vector3<f64>,
 }
 
 /// A swing's joint targets ([`Planner::swing`]), whether the track may touch the terrain
@@ -593,41 +604,42 @@ impl<'t> Planner<'t> {
         ((p.tip.x * 1e6).round() as i64, self.tilt_index(p.tilt))
     }
 
-    fn pose_key(&self, place: &[Placement; 4], flipped: [bool; 4], body: &BodyPose) -> PoseKey {
-        let um = |v: f64| (v * 1e6).round() as i32;
-        let places: [(i64, i8); 4] = std::array::from_fn(|l| self.place_key(&place[l]));
+    /// The number of a stance's four placements, in the order they are first met.
+    fn places_id(&self, place: &[Placement; 4]) -> u32 {
+        let keys: [(i64, i8); 4] = std::array::from_fn(|l| self.place_key(&place[l]));
         let mut ids = self.place_ids.borrow_mut();
         let next = ids.len() as u32;
-        let id = *ids.entry(places).or_insert(next);
+        *ids.entry(keys).or_insert(next)
+    }
+
+    fn pose_key(places: u32, flipped: [bool; 4], body: &BodyPose) -> PoseKey {
+        let um = |v: f64| (v * 1e6).round() as i32;
         (
-            id,
+            places,
             flipped,
             [um(body.x), um(body.y), um(body.z), um(body.pitch)],
         )
     }
 
-    /// `body` over the four placements, checked ([`PoseCheck`]; `None` when a leg cannot
-    /// reach its track), cached.
+    /// `body` over the four placements (numbered `places`, [`Planner::places_id`]),
+    /// checked ([`PoseCheck`]; `None` when a leg cannot reach its track), cached.
     fn pose_check(
         &self,
         place: &[Placement; 4],
+        places: u32,
         flipped: [bool; 4],
         body: &BodyPose,
     ) -> Option<std::rc::Rc<PoseCheck>> {
-        let key = self.pose_key(place, flipped, body);
-        if let Some(c) = self.poses.borrow().get(&key) {
-            return c.clone();
-        }
-        let all: [&Placement; 4] = [0, 1, 2, 3].map(|l| &place[l]);
-        let check = self.all_ik(body, &all, flipped).map(|q| {
-            std::rc::Rc::new(PoseCheck {
-                q,
-                com: self.model.com(body, &q),
-                collision: self.collision(body, &q, [true; 4], AIR_CLEARANCE_M),
+        cached(&self.poses, Self::pose_key(places, flipped, body), || {
+            let all: [&Placement; 4] = [0, 1, 2, 3].map(|l| &place[l]);
+            self.all_ik(body, &all, flipped).map(|q| {
+                std::rc::Rc::new(PoseCheck {
+                    q,
+                    com: self.model.com(body, &q),
+                    collision: self.collision(body, &q, [true; 4], AIR_CLEARANCE_M),
+                })
             })
-        });
-        cache_insert(&self.poses, key, check.clone());
-        check
+        })
     }
 
     fn with_leg(q: &[f64; N_JOINTS], leg: usize, ql: &[f64; 4]) -> [f64; N_JOINTS] {
@@ -942,6 +954,7 @@ impl<'t> Planner<'t> {
             (a.0.abs() + 2.0 * a.1.abs()).total_cmp(&(b.0.abs() + 2.0 * b.1.abs()))
         });
         let before: [&Placement; 4] = [0, 1, 2, 3].map(|l| &n.place[l]);
+        let places = self.places_id(&n.place);
         let (mx, mz, slope) = self.body_line(&before);
         let mut first_fail = "reach";
         let mut out = Vec::new();
@@ -970,7 +983,7 @@ impl<'t> Planner<'t> {
                         z: z_line + dz,
                         pitch,
                     };
-                    let Some(check) = self.pose_check(&n.place, n.flipped, &body) else {
+                    let Some(check) = self.pose_check(&n.place, places, n.flipped, &body) else {
                         continue;
                     };
                     let q_shift = check.q;
@@ -997,7 +1010,11 @@ impl<'t> Planner<'t> {
                         first_fail = "clearance";
                         continue;
                     }
-                    out.push(LiftPose { body, q_shift });
+                    out.push(LiftPose {
+                        body,
+                        q_shift,
+                        com: check.com,
+                    });
                     kept_dz.push(dz);
                     if kept_dz.len() >= LIFT_HEIGHTS {
                         continue 'shift;
@@ -1026,22 +1043,14 @@ impl<'t> Planner<'t> {
         let mut first_fail = "reach";
         let mut flipped = n.flipped;
         flipped[leg] ^= flip;
+        let places = self.places_id(&n.place);
+        let to_key = self.place_key(to);
         for lp in poses {
-            let key = (
-                self.pose_key(&n.place, n.flipped, &lp.body),
-                leg,
-                self.place_key(to),
-                flip,
-            );
-            let cached = self.steps.borrow().get(&key).cloned();
-            let core = match cached {
-                Some(c) => c,
-                None => {
-                    let c = self.step_core(n, leg, to, flip, lp).map(std::rc::Rc::new);
-                    cache_insert(&self.steps, key, c.clone());
-                    c
-                }
-            };
+            let pose = Self::pose_key(places, n.flipped, &lp.body);
+            let core = cached(&self.steps, (pose, leg, to_key, flip), || {
+                self.step_core(n, pose, leg, to, flip, lp)
+                    .map(std::rc::Rc::new)
+            });
             let core = match core {
                 Ok(c) => c,
                 Err(e) => {
@@ -1056,7 +1065,7 @@ impl<'t> Planner<'t> {
             let t_shift =
                 PlanModel::move_time(&n.q, &lp.q_shift, self.max_acc, 0.05) + self.settle_s;
             let t_swing = core.t_path + self.settle_s;
-            let com_b = self.model.com(&body, &lp.q_shift);
+            let com_b = lp.com;
             let weight = self.model.mass * self.model.g;
             let leg_share = self.model.leg_mass(leg) / self.model.mass;
             let lift_work =
@@ -1086,12 +1095,13 @@ impl<'t> Planner<'t> {
         Err(first_fail)
     }
 
-    /// What the step of [`Planner::step`] from lift pose `lp` needs of that pose and `to`
-    /// alone (cached there, so stances sharing placements and lift poses check it once),
+    /// What the step of [`Planner::step`] from lift pose `lp` (its cache key `pose`) needs
+    /// of that pose and `to` alone (cached there, so stances sharing placements and lift poses check it once),
     /// or the check that failed (`None` when only a swing pitch too steep for the lift did).
     fn step_core(
         &self,
         n: &StanceNode,
+        pose: PoseKey,
         leg: usize,
         to: &Placement,
         flip: bool,
@@ -1155,20 +1165,15 @@ impl<'t> Planner<'t> {
             return Err(Some("margin"));
         }
         // The holding forces of the lift pose on four tracks and on three (once per pose).
-        let heat_key = (self.pose_key(&n.place, n.flipped, &body), leg);
-        let cached = self.heats.borrow().get(&heat_key).copied();
-        let heat = cached.unwrap_or_else(|| {
+        let heat = cached(&self.heats, (pose, leg), || {
             let four = [0, 1, 2, 3].map(|l| Some(&n.place[l]));
-            let h = self
-                .model
+            self.model
                 .holding(&body, &lp.q_shift, &four, self.friction, p.min_normal_n)
                 .and_then(|(h4, _)| {
                     self.model
                         .holding(&body, &lp.q_shift, &three, self.friction, p.min_normal_n)
                         .map(|(h3, _)| (h4, h3))
-                });
-            cache_insert(&self.heats, heat_key, h);
-            h
+                })
         });
         let Some((h4, h3)) = heat else {
             return Err(Some("equilibrium"));
