@@ -101,6 +101,9 @@ fn cached<K: std::hash::Hash + Eq, V: Clone>(
 const STEPS_PER_LEG: usize = 3;
 /// Most back steps kept per leg and stance.
 const BACK_STEPS_PER_LEG: usize = 2;
+/// A step to a tip x lands at the first tilt (of the configured ones) that rests there and
+/// steps, of at most two tried ([`Planner::steps_to`]).
+const FIRST_OF_TWO: (usize, usize) = (2, 1);
 /// Most steps in place to another tilt kept per leg and stance.
 const RETILTS_PER_LEG: usize = 2;
 /// Least spacing of the steps kept (m).
@@ -1383,6 +1386,7 @@ impl<'t> Planner<'t> {
     /// Every edge out of `n`, in a fixed order.
     pub fn successors(&self, n: &StanceNode) -> Vec<Edge> {
         let p = &self.params;
+        let tilts = &p.tilts_rad;
         let mut out = Vec::new();
         for &dx in &p.rolls_m {
             out.extend(self.roll(n, dx));
@@ -1431,11 +1435,11 @@ impl<'t> Planner<'t> {
                     {
                         continue;
                     }
-                    if self.steps_to(n, leg, x, &poses, false, &mut out) {
+                    if self.steps_to(n, leg, x, &poses, false, tilts, FIRST_OF_TWO, &mut out) > 0 {
                         kept.push(x);
                     }
                     if flips {
-                        self.steps_to(n, leg, x, &poses, true, &mut out);
+                        self.steps_to(n, leg, x, &poses, true, tilts, FIRST_OF_TWO, &mut out);
                     }
                 }
             }
@@ -1444,37 +1448,25 @@ impl<'t> Planner<'t> {
             // stance before its rear lifts at 2 h_t has them at 0.4 rad, and from 0.3 rad no
             // rear lift plans: docs/results/README.md).
             let now = n.place[leg].tilt;
-            let mut kept = 0;
-            for &tilt in &p.tilts_rad {
-                if kept >= RETILTS_PER_LEG || (tilt - now).abs() < 0.05 {
-                    continue;
-                }
-                let Some(to) = self.place(leg, x0, tilt) else {
-                    continue;
-                };
-                match self.step(n, leg, &to, false, &poses) {
-                    Ok(e) => {
-                        out.push(e);
-                        kept += 1;
-                    }
-                    Err(why) if self.debug => eprintln!(
-                        "    {} re-tilted to {tilt:.1} at x {x0:.2}: {why}",
-                        LEG_NAMES[leg]
-                    ),
-                    Err(_) => {}
-                }
-            }
+            let others: Vec<f64> = tilts
+                .iter()
+                .copied()
+                .filter(|t| (t - now).abs() >= 0.05)
+                .collect();
+            let retilts = (usize::MAX, RETILTS_PER_LEG);
+            self.steps_to(n, leg, x0, &poses, false, &others, retilts, &mut out);
             // A knee flip in place: the track lifted and put back on the other branch.
             if flips {
-                self.steps_to(n, leg, x0, &poses, true, &mut out);
+                self.steps_to(n, leg, x0, &poses, true, tilts, FIRST_OF_TWO, &mut out);
             }
         }
         out
     }
 
-    /// The step of `leg` out of `n` to a placement at tip x `x` (on the other knee branch if
-    /// `flip`), pushed onto `out`: the first tilt (in the configured order) that rests there
-    /// and steps, at most two tried. Whether one was found.
+    /// The steps of `leg` out of `n` to placements at tip x `x` (on the other knee branch if
+    /// `flip`), pushed onto `out`: the tilts of `tilts` (in order) that rest there and step,
+    /// at most `most_tried` of those resting tried and `most_kept` kept. How many were kept.
+    #[allow(clippy::too_many_arguments)]
     fn steps_to(
         &self,
         n: &StanceNode,
@@ -1482,10 +1474,12 @@ impl<'t> Planner<'t> {
         x: f64,
         poses: &[LiftPose],
         flip: bool,
+        tilts: &[f64],
+        (most_tried, most_kept): (usize, usize),
         out: &mut Vec<Edge>,
-    ) -> bool {
-        let mut tried = 0;
-        for &tilt in &self.params.tilts_rad {
+    ) -> usize {
+        let (mut tried, mut kept) = (0, 0);
+        for &tilt in tilts {
             let Some(to) = self.place(leg, x, tilt) else {
                 continue;
             };
@@ -1493,7 +1487,10 @@ impl<'t> Planner<'t> {
             match self.step(n, leg, &to, flip, poses) {
                 Ok(e) => {
                     out.push(e);
-                    return true;
+                    kept += 1;
+                    if kept >= most_kept {
+                        break;
+                    }
                 }
                 Err(why) if self.debug => eprintln!(
                     "    {} to x {:.2} tilt {tilt:.1} (level {:.2}){}: {why}",
@@ -1504,11 +1501,11 @@ impl<'t> Planner<'t> {
                 ),
                 Err(_) => {}
             }
-            if tried >= 2 {
+            if tried >= most_tried {
                 break;
             }
         }
-        false
+        kept
     }
 
     /// Search for the plan of least cost from `start` to `goal`.
